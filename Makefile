@@ -1,0 +1,39 @@
+# Two commands do everything on a fresh machine: `make demo` and `make test` (both run `setup`).
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+# Open3D's wheel loads these at import time (libusb and the GL/X11 stack even without a screen).
+SYSTEM_PACKAGES := libusb-1.0-0 libgl1 libegl1 libx11-6 libgomp1
+
+.PHONY: setup system-packages demo test clean
+
+setup: system-packages $(VENV)/.installed
+
+system-packages:
+	@command -v dpkg-query >/dev/null || { echo "note: not a Debian system; make sure Open3D's libraries ($(SYSTEM_PACKAGES)) are installed"; exit 0; }; \
+	missing=$$(for p in $(SYSTEM_PACKAGES); do \
+	  dpkg-query -W -f='$${Status}' $$p 2>/dev/null | grep -q 'install ok installed' || echo $$p; done); \
+	if [ -n "$$missing" ]; then \
+	  if [ "$$(id -u)" = 0 ]; then \
+	    echo "installing system packages for Open3D: $$missing"; \
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $$missing >/dev/null; \
+	  else \
+	    echo "error: Open3D needs these system packages, which are missing: $$missing" >&2; \
+	    echo "       install them as root: apt-get install $$missing" >&2; exit 1; \
+	  fi; \
+	fi
+
+$(VENV)/.installed: pyproject.toml
+	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --disable-pip-version-check -e '.[dev]'
+	@touch $@
+
+demo: setup
+	$(PY) -m shapes.generate out=data/thesis
+
+test: setup
+	$(PY) -m ruff check .
+	$(PY) -m pytest
+
+clean:
+	rm -rf $(VENV) outputs multirun data .pytest_cache .ruff_cache

@@ -1,0 +1,383 @@
+"""Datasets of partial-view voxelized primitives: sampling, parallel rendering, files on disk.
+
+Sample i of a split depends only on (seed, split, i): it can be rendered alone, and a dataset is
+byte-identical whatever the number of worker processes. A dataset folder holds `{split}.npz`
+(voxels, labels, classes), optionally `{split}_points.npz` (the points before voxelization), and
+`dataset.yaml`, written last: a folder without it is incomplete.
+"""
+
+import contextlib
+import dataclasses
+import os
+import platform
+import time
+from collections.abc import Iterator, Mapping
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from importlib import metadata
+from multiprocessing import get_context
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from shapes import CLASSES, InputError
+from shapes.atomic import atomic_path
+from shapes.primitives import Primitive, PrimitiveSpec, sample_primitive
+from shapes.scanner import FLOOR_ID, ScannerSpec, random_camera, scan
+from shapes.voxelize import VoxelSpec, voxelize
+
+SPLITS = ("train", "val", "test")
+FORMATS = ("voxels", "points", "both")
+MIN_OBJECT_POINTS = 20
+CHUNK = 64  # shapes per task handed to a worker process
+
+
+@dataclass(frozen=True)
+class RimSpec:
+    """A ring of floor left around the object's base, as a real segmentation leaves it.
+
+    probability: chance that a shape keeps a rim; width: its width in metres, drawn uniformly.
+    """
+
+    probability: float = 0.5
+    width: tuple[float, float] = (0.003, 0.015)
+
+    def __post_init__(self):
+        if not 0 <= self.probability <= 1:
+            raise InputError(f"rim.probability must be in [0, 1], got {self.probability}")
+        low, high = self.width
+        if not 0 <= low <= high:
+            raise InputError(f"rim.width must be a range 0 <= low <= high, got {[low, high]}")
+
+
+@dataclass(frozen=True)
+class DatasetSpec:
+    """Everything that determines a dataset's content."""
+
+    seed: int = 0
+    splits: dict = field(default_factory=lambda: {"train": 3000, "val": 800, "test": 300})
+    proportions: dict = field(
+        default_factory=lambda: {"cube": 8, "cylinder": 8, "cone": 4, "sphere": 6})
+    views: tuple[int, int] = (1, 1)
+    rim: RimSpec = field(default_factory=RimSpec)
+    primitives: PrimitiveSpec = field(default_factory=PrimitiveSpec)
+    scanner: ScannerSpec = field(default_factory=ScannerSpec)
+    voxel: VoxelSpec = field(default_factory=VoxelSpec)
+
+    def __post_init__(self):
+        if not isinstance(self.seed, int) or self.seed < 0:
+            raise InputError(f"seed must be a non-negative integer, got {self.seed!r}")
+        unknown = set(self.splits) - set(SPLITS)
+        if unknown:
+            raise InputError(f"unknown split {sorted(unknown)[0]!r} (known: {', '.join(SPLITS)})")
+        for split, size in self.splits.items():
+            if not isinstance(size, int) or size <= 0:
+                raise InputError(f"splits.{split} must be a positive integer, got {size!r}")
+        class_weights(self.proportions)
+        low, high = self.views
+        if not 1 <= low <= high:
+            raise InputError(f"views must be a range 1 <= low <= high, got {[low, high]}")
+
+    @classmethod
+    def from_config(cls, config: Mapping) -> "DatasetSpec":
+        """A spec from a plain or OmegaConf mapping of some of its fields (the rest default)."""
+        config = _plain(config)
+        nested = {"rim": RimSpec, "primitives": PrimitiveSpec, "scanner": ScannerSpec,
+                  "voxel": VoxelSpec}
+        values = {}
+        for name, value in config.items():
+            if name not in {f.name for f in dataclasses.fields(cls)}:
+                continue
+            values[name] = _build(nested[name], value, name) if name in nested else value
+        values = {k: tuple(v) if k == "views" else v for k, v in values.items()}
+        return cls(**values)
+
+    def to_config(self) -> dict:
+        return _plain(dataclasses.asdict(self))
+
+
+@dataclass(frozen=True)
+class Sample:
+    """One rendered shape: its points (world frame, floor at z = 0), which are floor, its grid."""
+
+    primitive: Primitive
+    points: np.ndarray
+    on_floor: np.ndarray
+    voxels: np.ndarray
+
+    @property
+    def label(self) -> int:
+        return self.primitive.label
+
+
+def class_weights(proportions: Mapping) -> np.ndarray:
+    """The proportions as a weight per class in CLASSES order; missing classes weigh 0."""
+    unknown = set(proportions) - set(CLASSES)
+    if unknown:
+        raise InputError(f"unknown class {sorted(unknown)[0]!r} in proportions "
+                         f"(known: {', '.join(CLASSES)})")
+    weights = np.array([proportions.get(name, 0) for name in CLASSES], dtype=float)
+    if not np.isfinite(weights).all() or (weights < 0).any():
+        raise InputError(f"proportions must be finite and >= 0, got {dict(proportions)}")
+    if weights.sum() == 0:
+        raise InputError("proportions are all zero: give at least one class a positive weight")
+    return weights
+
+
+def class_counts(total: int, proportions: Mapping) -> np.ndarray:
+    """Shapes per class for a split of `total`: the proportions rounded by largest remainder."""
+    weights = class_weights(proportions)
+    exact = total * weights / weights.sum()
+    counts = np.floor(exact).astype(int)
+    remainder_order = np.argsort(-(exact - counts), kind="stable")
+    counts[remainder_order[: total - counts.sum()]] += 1
+    return counts
+
+
+def split_labels(spec: DatasetSpec, split: str) -> np.ndarray:
+    """The label of every sample of a split, in a seeded random order."""
+    counts = class_counts(spec.splits[split], spec.proportions)
+    labels = np.repeat(np.arange(len(CLASSES)), counts)
+    return np.random.default_rng([spec.seed, SPLITS.index(split)]).permutation(labels)
+
+
+def generate_sample(spec: DatasetSpec, split: str, index: int) -> Sample:
+    """Sample `index` of `split`, exactly as it is in the whole dataset."""
+    if not 0 <= index < spec.splits[split]:
+        raise InputError(f"sample {index} is out of range for split {split!r} "
+                         f"of {spec.splits[split]}")
+    return _render_sample(spec, split, index, split_labels(spec, split)[index])
+
+
+def _render_sample(spec: DatasetSpec, split: str, index: int, label: int) -> Sample:
+    rng = np.random.default_rng([spec.seed, SPLITS.index(split), index + 1])
+    return render_shape(CLASSES[label], rng, spec)
+
+
+def render_shape(kind: str, rng: np.random.Generator, spec: DatasetSpec) -> Sample:
+    """A random primitive of class `kind`, scanned from random viewpoints and voxelized."""
+    primitive = sample_primitive(kind, rng, spec.primitives)
+    vertices, triangles = primitive.mesh()
+    target = (vertices.min(axis=0) + vertices.max(axis=0)) / 2
+    radius = float(np.linalg.norm(vertices - target, axis=1).max())
+    rim = rng.uniform(*spec.rim.width) if rng.random() < spec.rim.probability else 0.0
+    n_views = int(rng.integers(spec.views[0], spec.views[1] + 1))
+    while True:
+        views = [scan([(vertices, triangles)], random_camera(rng, target, spec.scanner), target,
+                      radius, rng, spec.scanner, margin=rim)
+                 for _ in range(n_views)]
+        points = np.concatenate([v.points for v in views])
+        on_floor = np.concatenate([v.mesh_ids for v in views]) == FLOOR_ID
+        if (~on_floor).sum() >= MIN_OBJECT_POINTS:
+            break
+    points, on_floor = _keep_rim(points, on_floor, rim)
+    return Sample(primitive, points.astype(np.float32), on_floor, voxelize(points, spec.voxel))
+
+
+def _keep_rim(points, on_floor, width):
+    """Drop floor points farther than `width` from every object point."""
+    floor = np.flatnonzero(on_floor)
+    # Only object points low enough can lie within `width` of the (noisy) floor.
+    low = points[~on_floor & (points[:, 2] < width + np.abs(points[floor, 2]).max(initial=0))]
+    if width > 0 and len(floor) and len(low):
+        from scipy.spatial import cKDTree
+
+        distance, _ = cKDTree(low).query(points[floor], distance_upper_bound=width)
+        floor = floor[np.isfinite(distance)]
+    else:
+        floor = floor[:0]
+    keep = ~on_floor
+    keep[floor] = True
+    return points[keep], on_floor[keep]
+
+
+@dataclass
+class Split:
+    """A rendered split; the point arrays are present when points were asked for."""
+
+    voxels: np.ndarray
+    labels: np.ndarray
+    points: list | None = None
+    on_floor: list | None = None
+    primitives: list | None = None
+
+
+def generate(spec: DatasetSpec, workers: int = 0, points: bool = False,
+             progress: bool = False) -> dict[str, Split]:
+    """Render every split of `spec` on `workers` processes (0: one per core, 1: in this process)."""
+    return dict(iter_splits(spec, workers, points, progress))
+
+
+def iter_splits(spec: DatasetSpec, workers: int = 0, points: bool = False,
+                progress: bool = False) -> Iterator[tuple[str, Split]]:
+    """Render the splits of `spec`, yielding each one as soon as it is complete."""
+    from tqdm import tqdm
+
+    workers = workers or len(os.sched_getaffinity(0))
+    tasks = [(split, start, min(start + CHUNK, size))
+             for split, size in spec.splits.items() for start in range(0, size, CHUNK)]
+    with contextlib.ExitStack() as stack:
+        bar = stack.enter_context(tqdm(total=sum(spec.splits.values()), unit="shape",
+                                       disable=not progress, leave=False))
+        if workers == 1:
+            chunks = (_render_range(spec, *task, points) for task in tasks)
+        else:
+            # spawn, not fork: forking a process that runs Open3D's or JAX's thread pools can hang.
+            pool = ProcessPoolExecutor(workers, mp_context=get_context("spawn"))
+            stack.enter_context(pool)
+            futures = [pool.submit(_render_range, spec, *task, points) for task in tasks]
+            stack.callback(lambda: [future.cancel() for future in futures])
+            chunks = (future.result() for future in futures)
+        done = []
+        for (split, _, stop), chunk in zip(tasks, chunks, strict=True):
+            bar.update(len(chunk.labels))
+            done.append(chunk)
+            if stop == spec.splits[split]:
+                yield split, _join(done, spec.voxel.size, points)
+                done = []
+
+
+def _render_range(spec: DatasetSpec, split: str, start: int, stop: int, points: bool) -> Split:
+    """Samples start..stop-1 of a split, the grids bit-packed to cut the cost of sending them."""
+    labels = split_labels(spec, split)
+    samples = [_render_sample(spec, split, i, labels[i]) for i in range(start, stop)]
+    return Split(
+        voxels=np.packbits(np.stack([s.voxels for s in samples]), axis=-1),
+        labels=labels[start:stop],
+        points=[s.points for s in samples] if points else None,
+        on_floor=[s.on_floor for s in samples] if points else None,
+        primitives=[s.primitive for s in samples] if points else None)
+
+
+def _join(chunks: list[Split], size: int, points: bool) -> Split:
+    def joined(name):
+        return [item for chunk in chunks for item in getattr(chunk, name)] if points else None
+
+    packed = np.concatenate([chunk.voxels for chunk in chunks])
+    return Split(voxels=np.unpackbits(packed, axis=-1, count=size),
+                 labels=np.concatenate([chunk.labels for chunk in chunks]),
+                 points=joined("points"), on_floor=joined("on_floor"),
+                 primitives=joined("primitives"))
+
+
+def write_dataset(spec: DatasetSpec, out, fmt: str = "voxels", workers: int = 0,
+                  progress: bool = False) -> dict[str, Split]:
+    """Render `spec` and write it to the folder `out`; returns the splits."""
+    if fmt not in FORMATS:
+        raise InputError(f"format must be one of {', '.join(FORMATS)}, got {fmt!r}")
+    out = Path(out)
+    _check_writable(out)
+    # A folder with the old dataset.yaml but some new files would look complete: remove it first.
+    (out / "dataset.yaml").unlink(missing_ok=True)
+    started = time.perf_counter()
+    splits = {}
+    for name, split in iter_splits(spec, workers, points=fmt != "voxels", progress=progress):
+        splits[name] = split
+        if fmt != "points":
+            _save_npz(out / f"{name}.npz", voxels=split.voxels, labels=split.labels,
+                      classes=np.array(CLASSES))
+        if fmt != "voxels":
+            _save_npz(out / f"{name}_points.npz", **_points_arrays(split))
+    record = spec.to_config() | {
+        "format": fmt,
+        "counts": {name: dict(zip(CLASSES, np.bincount(s.labels, minlength=len(CLASSES)).tolist(),
+                                  strict=True)) for name, s in splits.items()},
+        "wall_s": round(time.perf_counter() - started, 3),
+        "versions": versions(),
+    }
+    with atomic_path(out / "dataset.yaml") as tmp:
+        tmp.write_text(yaml.safe_dump(record, sort_keys=False))
+    return splits
+
+
+def load_split(folder, split: str) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]]:
+    """voxels (N x s x s x s, uint8), labels (N), class names of a written split, validated."""
+    folder = Path(folder)
+    if not (folder / "dataset.yaml").is_file():
+        raise InputError(f"{folder} is not a complete dataset (no dataset.yaml)")
+    path = folder / f"{split}.npz"
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            voxels, labels, classes = data["voxels"], data["labels"], tuple(data["classes"])
+    except FileNotFoundError:
+        raise InputError(f"{path} does not exist") from None
+    except (OSError, ValueError, KeyError) as error:
+        raise InputError(f"{path} is not a voxgrasp split ({error})") from None
+    if voxels.ndim != 4 or len(set(voxels.shape[1:])) != 1:
+        raise InputError(f"{path}: voxels must be N x s x s x s, got shape {voxels.shape}")
+    if labels.shape != (len(voxels),):
+        raise InputError(f"{path}: {len(labels)} labels for {len(voxels)} grids")
+    if len(labels) and (labels.min() < 0 or labels.max() >= len(classes)):
+        raise InputError(f"{path}: labels must lie in 0..{len(classes) - 1}")
+    return voxels, labels, classes
+
+
+def versions() -> dict:
+    """Versions of Python and of the packages that shape the data (read without importing them)."""
+    found = {"python": platform.python_version()}
+    for name in ("numpy", "scipy", "open3d-cpu", "open3d"):
+        with contextlib.suppress(metadata.PackageNotFoundError):
+            found[name.removesuffix("-cpu")] = metadata.version(name)
+    return found
+
+
+def _points_arrays(split: Split) -> dict:
+    sizes = [len(p) for p in split.points]
+    return {
+        "points": np.concatenate(split.points).astype(np.float32),
+        "offsets": np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64),
+        "on_floor": np.concatenate(split.on_floor).astype(np.uint8),
+        "labels": split.labels,
+        "classes": np.array(CLASSES),
+        "dims": np.stack([p.dims for p in split.primitives]),
+        "rotation": np.stack([p.rotation for p in split.primitives]),
+        "translation": np.stack([p.translation for p in split.primitives]),
+    }
+
+
+def _save_npz(path: Path, **arrays):
+    with atomic_path(path) as tmp:
+        np.savez_compressed(tmp, **arrays)
+
+
+def _check_writable(out: Path):
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        with atomic_path(out / ".write-test"):
+            pass
+        (out / ".write-test").unlink()
+    except OSError as error:
+        raise InputError(f"cannot write to out={out}: {error.strerror or error}") from None
+
+
+def _build(spec_class, value, name):
+    if not isinstance(value, Mapping):
+        raise InputError(f"{name} must be a mapping, got {value!r}")
+    known = {f.name: f for f in dataclasses.fields(spec_class)}
+    unknown = set(value) - set(known)
+    if unknown:
+        raise InputError(f"unknown key {sorted(unknown)[0]!r} in {name} "
+                         f"(known: {', '.join(known)})")
+    tuples = {n for n, f in known.items() if str(f.type).startswith("tuple")}
+    return spec_class(**{k: tuple(v) if k in tuples else v for k, v in value.items()})
+
+
+def _plain(config):
+    """Plain dicts, lists and scalars from OmegaConf containers, tuples and NumPy scalars."""
+    try:
+        from omegaconf import DictConfig, ListConfig, OmegaConf
+
+        if isinstance(config, DictConfig | ListConfig):
+            config = OmegaConf.to_container(config, resolve=True)
+    except ImportError:
+        pass
+    if isinstance(config, Mapping):
+        return {k: _plain(v) for k, v in config.items()}
+    if isinstance(config, list | tuple):
+        return [_plain(v) for v in config]
+    if isinstance(config, np.generic):
+        return config.item()
+    return config
+
+
