@@ -4,10 +4,11 @@ defaults:
   - primitives: default
   - scanner: kinect
   - voxel: default
+  - override hydra/job_logging: disabled
   - _self_
 
 seed: 0
-out: ${hydra:runtime.output_dir}
+out: outputs/datasets/${now:%Y-%m-%d_%H-%M-%S}
 format: voxels      # voxels | points | both (points: {split}_points.npz, before voxelization)
 workers: 0          # processes; 0 = one per core. The output does not depend on it.
 splits:
@@ -18,3 +19,9 @@ views: [1, 1]       # views merged per shape, drawn from this range (the thesis 
 rim:                # floor left around the base, as a real segmentation leaves it
   probability: 0.5
   width: [0.003, 0.015]   # metres
+
+# The dataset folder is the output: Hydra itself writes nothing (dataset.yaml records the config).
+hydra:
+  run:
+    dir: .
+  output_subdir: null

@@ -214,6 +214,8 @@ def iter_splits(spec: DatasetSpec, workers: int = 0, points: bool = False,
     """Render the splits of `spec`, yielding each one as soon as it is complete."""
     from tqdm import tqdm
 
+    if not isinstance(workers, int) or workers < 0:
+        raise InputError(f"workers must be an integer >= 0 (0: one per core), got {workers!r}")
     workers = workers or len(os.sched_getaffinity(0))
     tasks = [(split, start, min(start + CHUNK, size))
              for split, size in spec.splits.items() for start in range(0, size, CHUNK)]

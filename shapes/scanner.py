@@ -122,6 +122,8 @@ def _rays(camera, target, radius, vertices, margin, rng, spec):
     distance = np.linalg.norm(forward)
     forward = forward / distance
     right = np.cross(forward, [0.0, 0.0, 1.0])
+    if np.linalg.norm(right) < 1e-6:  # looking straight down
+        right = np.array([1.0, 0.0, 0.0])
     right /= np.linalg.norm(right)
     up = np.cross(right, forward)
     basis = np.stack([right, up])
