@@ -1,0 +1,17 @@
+# @package _global_
+# What a dataset is made of (shapes.dataset.DatasetSpec, less the seed); the thesis' by default:
+# 3000/800/300 shapes in proportions 8:8:4:6, one partial view each.
+defaults:
+  - /proportions: thesis
+  - /primitives: default
+  - /scanner: kinect
+  - /voxel: default
+
+splits:
+  train: 3000
+  val: 800
+  test: 300
+views: [1, 1]       # views merged per shape, drawn from this range (the thesis merges 4-7)
+rim:                # floor left around the base, as a real segmentation leaves it
+  probability: 0.5
+  width: [0.003, 0.015]   # metres
