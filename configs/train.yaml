@@ -1,0 +1,35 @@
+# python train.py: the thesis network (Table 2.1) on the thesis dataset, Adam and cross-entropy.
+defaults:
+  - _self_
+  - dataset: thesis
+  - model: thesis
+  - optim: adam
+  - experiment: null
+
+seed: 0
+conv: auto            # 3D convolution: auto (folded on the CPU, XLA's elsewhere) | folded | native
+
+data:
+  dir: null           # a folder written by shapes.generate; null: the dataset above, cached
+  cache: data/cache   # where generated datasets are kept, one folder per content hash
+  workers: 0          # generator processes; 0 = one per core
+
+train:
+  epochs: 30
+  batch_size: 64
+  eval_batch_size: 200
+  target_accuracy: null   # stop once validation accuracy reaches it
+  resume: false           # continue the run in hydra.run.dir from its last checkpoint
+  log_every: 10           # steps between TensorBoard points
+  augment:
+    flip: true            # mirror images
+    rotate: true          # quarter turns about "up"
+
+hydra:
+  run:
+    dir: outputs/train/${now:%Y-%m-%d_%H-%M-%S}
+  sweep:
+    dir: multirun/train/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${hydra.job.num}
+  job:
+    chdir: false

@@ -1,0 +1,154 @@
+"""The classifiers: the thesis' network (Table 2.1), VoxNet, a residual 3D CNN, a multi-view 2D CNN.
+
+Each takes occupancy grids (batch, s, s, s) of any dtype and returns class logits (softmax is in the
+loss). `conv` is the convolution function of the 3D layers (see model.conv).
+"""
+
+import math
+from collections.abc import Callable, Sequence
+
+import jax.numpy as jnp
+from flax import nnx
+from jax import lax
+
+
+def _grids(x) -> jnp.ndarray:
+    """(batch, s, s, s) grids as float32 with a channel axis."""
+    return jnp.asarray(x, jnp.float32)[..., None]
+
+
+class ThesisNet(nnx.Module):
+    """Table 2.1: conv 5^3 x10, pool 3, conv 5^3 x30, pool 2, conv 3^3 x40, dense 180, dense 4.
+
+    All ReLU, SAME padding, convolution stride 1, pooling stride = its size.
+    """
+
+    def __init__(self, *, grid: int = 30, num_classes: int = 4,
+                 channels: Sequence[int] = (10, 30, 40), kernels: Sequence[int] = (5, 5, 3),
+                 pools: Sequence[int] = (3, 2), dense: int = 180,
+                 conv: Callable = lax.conv_general_dilated, rngs: nnx.Rngs):
+        if not len(channels) == len(kernels) == len(pools) + 1:
+            raise ValueError("thesis: channels and kernels need one more entry than pools")
+        widths = [1, *channels]
+        self.convs = nnx.List([
+            nnx.Conv(widths[i], widths[i + 1], (k, k, k), padding="SAME",
+                     conv_general_dilated=conv, rngs=rngs) for i, k in enumerate(kernels)])
+        self.pools = tuple(pools)
+        side = grid
+        for pool in pools:
+            side = math.ceil(side / pool)
+        self.hidden = nnx.Linear(side**3 * channels[-1], dense, rngs=rngs)
+        self.logits = nnx.Linear(dense, num_classes, rngs=rngs)
+
+    def __call__(self, x):
+        x = _grids(x)
+        for i, conv in enumerate(self.convs):
+            x = nnx.relu(conv(x))
+            if i < len(self.pools):
+                p = self.pools[i]
+                x = nnx.max_pool(x, (p, p, p), (p, p, p), padding="SAME")
+        return self.logits(nnx.relu(self.hidden(x.reshape(x.shape[0], -1))))
+
+
+class VoxNet(nnx.Module):
+    """VoxNet (Maturana & Scherer 2015) on an s^3 grid: conv 5^3/2 x32, conv 3^3 x32, pool 2,
+    dense 128, with leaky ReLUs (0.1) and dropout as in the paper (0.2, 0.3, 0.4)."""
+
+    def __init__(self, *, grid: int = 30, num_classes: int = 4, filters: int = 32,
+                 dense: int = 128, dropout: Sequence[float] = (0.2, 0.3, 0.4),
+                 conv: Callable = lax.conv_general_dilated, rngs: nnx.Rngs):
+        self.conv1 = nnx.Conv(1, filters, (5, 5, 5), strides=2, padding="VALID",
+                              conv_general_dilated=conv, rngs=rngs)
+        self.conv2 = nnx.Conv(filters, filters, (3, 3, 3), padding="VALID",
+                              conv_general_dilated=conv, rngs=rngs)
+        side = ((grid - 5) // 2 + 1 - 2) // 2
+        self.drops = nnx.List([nnx.Dropout(rate, rngs=rngs) for rate in dropout])
+        self.hidden = nnx.Linear(side**3 * filters, dense, rngs=rngs)
+        self.logits = nnx.Linear(dense, num_classes, rngs=rngs)
+
+    def __call__(self, x):
+        x = self.drops[0](nnx.leaky_relu(self.conv1(_grids(x)), 0.1))
+        x = nnx.leaky_relu(self.conv2(x), 0.1)
+        x = self.drops[1](nnx.max_pool(x, (2, 2, 2), (2, 2, 2)))
+        x = self.drops[2](nnx.relu(self.hidden(x.reshape(x.shape[0], -1))))
+        return self.logits(x)
+
+
+class ResidualBlock(nnx.Module):
+    """Two 3^3 convolutions with batch norm, and a shortcut (a 1^3 projection if shapes differ)."""
+
+    def __init__(self, features_in: int, features: int, stride: int, conv: Callable,
+                 rngs: nnx.Rngs):
+        def conv3(c_in, c_out, s):
+            return nnx.Conv(c_in, c_out, (3, 3, 3), strides=s, padding="SAME", use_bias=False,
+                            conv_general_dilated=conv, rngs=rngs)
+
+        self.conv1, self.norm1 = conv3(features_in, features, stride), nnx.BatchNorm(features,
+                                                                                     rngs=rngs)
+        self.conv2, self.norm2 = conv3(features, features, 1), nnx.BatchNorm(features, rngs=rngs)
+        changes_shape = stride != 1 or features_in != features
+        self.project = nnx.data(nnx.Conv(features_in, features, (1, 1, 1), strides=stride,
+                                         use_bias=False, rngs=rngs) if changes_shape else None)
+
+    def __call__(self, x):
+        y = nnx.relu(self.norm1(self.conv1(x)))
+        y = self.norm2(self.conv2(y))
+        return nnx.relu(y + (x if self.project is None else self.project(x)))
+
+
+class ResNet3D(nnx.Module):
+    """A small residual 3D CNN: a 5^3 stem, max-pool 2, residual stages, global average pooling."""
+
+    def __init__(self, *, grid: int = 30, num_classes: int = 4, stem: int = 16,
+                 stages: Sequence[int] = (32, 64), dropout: float = 0.2,
+                 conv: Callable = lax.conv_general_dilated, rngs: nnx.Rngs):
+        del grid  # global pooling makes the network independent of the grid size
+        self.stem = nnx.Conv(1, stem, (5, 5, 5), padding="SAME", use_bias=False,
+                             conv_general_dilated=conv, rngs=rngs)
+        self.stem_norm = nnx.BatchNorm(stem, rngs=rngs)
+        widths = [stem, *stages]
+        self.blocks = nnx.List([ResidualBlock(widths[i], widths[i + 1], 2, conv, rngs)
+                                for i in range(len(stages))])
+        self.drop = nnx.Dropout(dropout, rngs=rngs)
+        self.logits = nnx.Linear(widths[-1], num_classes, rngs=rngs)
+
+    def __call__(self, x):
+        x = nnx.relu(self.stem_norm(self.stem(_grids(x))))
+        x = nnx.max_pool(x, (2, 2, 2), (2, 2, 2), padding="SAME")
+        for block in self.blocks:
+            x = block(x)
+        return self.logits(self.drop(x.mean(axis=(1, 2, 3))))
+
+
+class MultiViewNet(nnx.Module):
+    """The grid as three orthogonal stacks of images (the thesis' future work).
+
+    Seen along x, y and z, the grid is three s x s images with s channels each (the slices along
+    the viewing axis). One 2D CNN, shared by the views, encodes each; the three codes, in view
+    order, go through a dense layer.
+    """
+
+    def __init__(self, *, grid: int = 30, num_classes: int = 4,
+                 channels: Sequence[int] = (32, 64), dense: int = 128, dropout: float = 0.3,
+                 rngs: nnx.Rngs, conv: Callable | None = None):
+        del conv  # 2D convolutions only: XLA's are fast everywhere
+        widths = [grid, *channels]
+        self.convs = nnx.List([nnx.Conv(widths[i], widths[i + 1], (3, 3), padding="SAME",
+                                        rngs=rngs) for i in range(len(channels))])
+        side = grid
+        for _ in channels:
+            side = math.ceil(side / 2)
+        self.code = nnx.Linear(side * side * channels[-1], dense, rngs=rngs)
+        self.drop = nnx.Dropout(dropout, rngs=rngs)
+        self.logits = nnx.Linear(3 * dense, num_classes, rngs=rngs)
+
+    def __call__(self, x):
+        x = jnp.asarray(x, jnp.float32)
+        # Each view puts its viewing axis last, as channels: (batch, a, b, s).
+        views = jnp.stack([x.transpose(0, 2, 3, 1), x.transpose(0, 1, 3, 2), x], axis=1)
+        batch = x.shape[0]
+        h = views.reshape(batch * 3, *views.shape[2:])
+        for conv in self.convs:
+            h = nnx.max_pool(nnx.relu(conv(h)), (2, 2), (2, 2), padding="SAME")
+        codes = nnx.relu(self.code(h.reshape(batch * 3, -1))).reshape(batch, -1)
+        return self.logits(self.drop(codes))

@@ -1,0 +1,317 @@
+"""Training and evaluation of a classifier: `train_and_evaluate(config, workdir)`.
+
+Adam (optax) on softmax cross-entropy, as in the thesis; batches split over all local devices;
+validation every epoch, the best and the last state checkpointed; the test split scored with the
+best. `workdir` receives checkpoints/, tb/ (TensorBoard) and metrics.json.
+"""
+
+import contextlib
+import hashlib
+import json
+import platform
+import sys
+import time
+from collections.abc import Mapping
+from importlib import metadata
+from pathlib import Path
+
+import jax
+import numpy as np
+import optax
+import yaml
+from flax import nnx
+from jax.sharding import NamedSharding, PartitionSpec
+
+from model import build_model
+from model import checkpoint as ckpt
+from shapes import CLASSES, InputError
+from shapes.atomic import atomic_path
+from shapes.dataset import SPLITS, DatasetSpec, load_split, write_dataset
+
+DEFAULT_TARGET = 0.85
+OPTIMIZERS = ("adam", "adamw", "sgd")
+SCHEDULES = ("constant", "cosine", "warmup_cosine")
+
+
+def load_data(config: Mapping) -> tuple[dict, Path]:
+    """{split: (voxels, labels)} from config.data.dir, or from the dataset the config describes
+    (generated once into config.data.cache, keyed by its content)."""
+    data = config["data"]
+    if data.get("dir"):
+        folder = Path(data["dir"])
+    else:
+        spec = DatasetSpec.from_config(config)
+        key = hashlib.sha256(yaml.safe_dump(spec.to_config()).encode()).hexdigest()[:16]
+        folder = Path(data["cache"]) / key
+        if not (folder / "dataset.yaml").is_file():
+            print(f"generating the dataset into {folder}", flush=True)
+            write_dataset(spec, folder, workers=data.get("workers", 0))
+    splits = {}
+    for split in SPLITS:
+        voxels, labels, classes = load_split(folder, split)
+        if classes != CLASSES:
+            raise InputError(f"{folder}/{split}.npz: classes {classes} are not {CLASSES}")
+        splits[split] = (voxels, labels)
+    sizes = {v.shape[1] for v, _ in splits.values()}
+    if len(sizes) != 1:
+        raise InputError(f"{folder}: the splits have different grid sizes {sorted(sizes)}")
+    return splits, folder
+
+
+def make_optimizer(config: Mapping, total_steps: int, steps_per_epoch: int):
+    """An optax optimizer and its learning-rate schedule from the `optim` config."""
+    name, schedule_name = config.get("name"), config.get("schedule", "constant")
+    if name not in OPTIMIZERS:
+        raise InputError(f"unknown optimizer {name!r} (known: {', '.join(OPTIMIZERS)})")
+    if schedule_name not in SCHEDULES:
+        raise InputError(f"unknown schedule {schedule_name!r} (known: {', '.join(SCHEDULES)})")
+    rate = float(config["learning_rate"])
+    if schedule_name == "constant":
+        schedule = optax.constant_schedule(rate)
+    elif schedule_name == "cosine":
+        schedule = optax.cosine_decay_schedule(rate, max(total_steps, 1))
+    else:
+        warmup = int(config.get("warmup_epochs", 1) * steps_per_epoch)
+        schedule = optax.warmup_cosine_decay_schedule(0.0, rate, max(warmup, 1),
+                                                      max(total_steps, warmup + 1))
+    decay = float(config.get("weight_decay", 0.0))
+    if name == "adam":
+        tx = optax.adam(schedule, b1=config.get("b1", 0.9), b2=config.get("b2", 0.999))
+        if decay:
+            tx = optax.chain(optax.add_decayed_weights(decay), tx)
+    elif name == "adamw":
+        tx = optax.adamw(schedule, b1=config.get("b1", 0.9), b2=config.get("b2", 0.999),
+                         weight_decay=decay)
+    else:
+        tx = optax.chain(optax.add_decayed_weights(decay),
+                         optax.sgd(schedule, momentum=config.get("momentum", 0.9)))
+    return tx, schedule
+
+
+def augment(voxels: np.ndarray, rng: np.random.Generator, flip: bool, rotate: bool) -> np.ndarray:
+    """Label-keeping symmetries of a batch: mirror images and quarter turns about "up" (z)."""
+    out = voxels
+    if rotate:
+        turns = rng.integers(0, 4, len(voxels))
+        out = np.stack([np.rot90(v, k, axes=(0, 1)) for v, k in zip(out, turns, strict=True)])
+    if flip:
+        mirrored = rng.random(len(voxels)) < 0.5
+        out = np.where(mirrored[:, None, None, None], out[:, ::-1], out)
+    return np.ascontiguousarray(out)
+
+
+def loss_fn(model, voxels, labels):
+    logits = model(voxels)
+    loss = optax.softmax_cross_entropy_with_integer_labels(logits, labels).mean()
+    return loss, logits
+
+
+@nnx.jit
+def train_step(model, optimizer, voxels, labels):
+    (loss, logits), grads = nnx.value_and_grad(loss_fn, has_aux=True)(model, voxels, labels)
+    optimizer.update(model, grads)
+    return loss, (logits.argmax(-1) == labels).mean()
+
+
+@nnx.jit
+def predict_step(model, voxels):
+    return jax.nn.softmax(model(voxels))
+
+
+def predict(model, voxels: np.ndarray, batch_size: int, sharding=None) -> np.ndarray:
+    """Class probabilities (N x classes) in batches, the last one padded to a full batch."""
+    model.eval()
+    out = []
+    for start in range(0, len(voxels), batch_size):
+        batch = voxels[start:start + batch_size]
+        padded = np.concatenate([batch, np.zeros((batch_size - len(batch), *batch.shape[1:]),
+                                                 batch.dtype)])
+        device_batch = jax.device_put(padded, sharding) if sharding else padded
+        out.append(np.asarray(predict_step(model, device_batch))[:len(batch)])
+    return np.concatenate(out)
+
+
+def score(probabilities: np.ndarray, labels: np.ndarray) -> dict:
+    """Accuracy, mean cross-entropy and the confusion matrix (rows: true class)."""
+    predicted = probabilities.argmax(1)
+    confusion = np.zeros((probabilities.shape[1],) * 2, dtype=int)
+    np.add.at(confusion, (labels, predicted), 1)
+    picked = probabilities[np.arange(len(labels)), labels]
+    return {"accuracy": float((predicted == labels).mean()),
+            "loss": float(-np.log(np.clip(picked, 1e-12, 1)).mean()),
+            "confusion": confusion.tolist()}
+
+
+def versions() -> dict:
+    names = ("jax", "jaxlib", "flax", "optax", "orbax-checkpoint", "numpy", "open3d-cpu")
+    found = {"python": platform.python_version()}
+    for name in names:
+        with contextlib.suppress(metadata.PackageNotFoundError):
+            found[name] = metadata.version(name)
+    return found
+
+
+def train_and_evaluate(config: Mapping, workdir) -> dict:
+    """Train the configured model, score the best state on the test split; returns the metrics."""
+    workdir = Path(workdir)
+    train_cfg = config["train"]
+    last_dir, best_dir = workdir / "checkpoints" / "last", workdir / "checkpoints" / "best"
+    make_optimizer(config["optim"], 1, 1)  # bad names fail before any work
+    if train_cfg.get("resume") and ckpt.latest_step(last_dir) is None:
+        raise InputError(f"train.resume: no checkpoint in {last_dir}")
+    splits, data_folder = load_data(config)
+    (train_x, train_y), (val_x, val_y), (test_x, test_y) = (splits[s] for s in SPLITS)
+    grid = train_x.shape[1]
+    devices = jax.local_devices()
+    batch_size, eval_batch = int(train_cfg["batch_size"]), int(train_cfg["eval_batch_size"])
+    for name, size in (("train.batch_size", batch_size), ("train.eval_batch_size", eval_batch)):
+        if size <= 0 or size % len(devices):
+            raise InputError(f"{name}={size} must be a positive multiple of the "
+                             f"{len(devices)} devices")
+    steps_per_epoch = len(train_x) // batch_size
+    if steps_per_epoch == 0:
+        raise InputError(f"train.batch_size={batch_size} is larger than the training split "
+                         f"({len(train_x)})")
+    epochs = int(train_cfg["epochs"])
+    seed = int(config["seed"])
+    model_cfg = dict(config["model"])
+    model = build_model(model_cfg, grid=grid, num_classes=len(CLASSES),
+                        rngs=nnx.Rngs(params=seed, dropout=seed + 1),
+                        conv=config.get("conv", "auto"))
+    tx, schedule = make_optimizer(config["optim"], epochs * steps_per_epoch, steps_per_epoch)
+    optimizer = nnx.Optimizer(model, tx, wrt=nnx.Param)
+
+    mesh = jax.make_mesh((len(devices),), ("batch",), devices=devices,
+                         axis_types=(jax.sharding.AxisType.Auto,))
+    batch_sharding = NamedSharding(mesh, PartitionSpec("batch"))
+    nnx.update((model, optimizer), jax.device_put(nnx.state((model, optimizer)),
+                                                  NamedSharding(mesh, PartitionSpec())))
+    record = {"model": model_cfg, "grid": grid, "classes": list(CLASSES), "seed": seed,
+              "optim": dict(config["optim"]), "data": str(data_folder)}
+    history, start_epoch, step, best, elapsed_before = [], 0, 0, -1.0, 0.0
+    if train_cfg.get("resume"):
+        saved_record = ckpt.read_record(last_dir)
+        if saved_record["model"] != model_cfg or saved_record["grid"] != grid:
+            raise InputError(f"train.resume: {last_dir} holds model {saved_record['model']}, "
+                             f"the config asks for {model_cfg}")
+        state, saved_record = ckpt.restore(last_dir, {"model": ckpt.abstract_state(model),
+                                                      "optimizer": ckpt.abstract_state(optimizer)})
+        nnx.update(model, state["model"])
+        nnx.update(optimizer, state["optimizer"])
+        history, step = saved_record["history"], saved_record["step"]
+        start_epoch, best = len(history), max(h["val_accuracy"] for h in history)
+        elapsed_before = history[-1]["elapsed_s"]
+        print(f"resuming {workdir} after epoch {start_epoch}", flush=True)
+
+    from tensorboardX import SummaryWriter
+    from tqdm import tqdm
+
+    target = train_cfg.get("target_accuracy")
+    print(f"seed {seed}; {len(devices)} device(s); versions {versions()}", flush=True)
+    writer = SummaryWriter(str(workdir / "tb"))
+    started = time.perf_counter() - elapsed_before
+    train_time, train_samples = 0.0, 0
+    try:
+        for epoch in range(start_epoch, epochs):
+            if target is not None and history and history[-1]["val_accuracy"] >= target:
+                break
+            rng = np.random.default_rng([seed, epoch])
+            order = rng.permutation(len(train_x))[:steps_per_epoch * batch_size]
+            model.train()
+            bar = tqdm(range(steps_per_epoch), desc=f"epoch {epoch + 1}/{epochs}", leave=False,
+                       disable=not sys.stderr.isatty())
+            losses, accuracies = [], []
+            for i in bar:
+                index = np.sort(order[i * batch_size:(i + 1) * batch_size])
+                voxels = augment(train_x[index], rng, **train_cfg["augment"])
+                tick = time.perf_counter()
+                loss, accuracy = train_step(model, optimizer,
+                                            jax.device_put(voxels, batch_sharding),
+                                            jax.device_put(train_y[index], batch_sharding))
+                loss, accuracy = float(loss), float(accuracy)
+                if step > 0:  # the first step compiles
+                    train_time += time.perf_counter() - tick
+                    train_samples += batch_size
+                losses.append(loss)
+                accuracies.append(accuracy)
+                if step % int(train_cfg["log_every"]) == 0:
+                    writer.add_scalar("train/loss", loss, step)
+                    writer.add_scalar("train/accuracy", accuracy, step)
+                    writer.add_scalar("train/learning_rate", float(schedule(step)), step)
+                bar.set_postfix(loss=f"{loss:.3f}", acc=f"{accuracy:.3f}")
+                step += 1
+            val = score(predict(model, val_x, eval_batch, batch_sharding), val_y)
+            entry = {"epoch": epoch + 1, "step": step, "train_loss": float(np.mean(losses)),
+                     "train_accuracy": float(np.mean(accuracies)), "val_loss": val["loss"],
+                     "val_accuracy": val["accuracy"],
+                     "elapsed_s": round(time.perf_counter() - started, 3)}
+            history.append(entry)
+            for name in ("train_loss", "train_accuracy", "val_loss", "val_accuracy"):
+                writer.add_scalar(name.replace("_", "/", 1) + "_epoch" * name.startswith("train"),
+                                  entry[name], epoch + 1)
+            print(f"epoch {epoch + 1}/{epochs}  loss {entry['train_loss']:.4f}  "
+                  f"train {entry['train_accuracy']:.4f}  val {entry['val_accuracy']:.4f}  "
+                  f"({entry['elapsed_s']:.0f} s)", flush=True)
+            saved = record | {"history": history, "step": step}
+            if val["accuracy"] > best:
+                best = val["accuracy"]
+                ckpt.save(best_dir, step, {"model": nnx.state(model)}, saved)
+            ckpt.save(last_dir, step, {"model": nnx.state(model),
+                                       "optimizer": nnx.state(optimizer)}, saved)
+        best_state, _ = ckpt.restore(best_dir, {"model": ckpt.abstract_state(model)})
+        nnx.update(model, best_state["model"])
+        test = score(predict(model, test_x, eval_batch, batch_sharding), test_y)
+        goal = DEFAULT_TARGET if target is None else target
+        reached = [h["elapsed_s"] for h in history if h["val_accuracy"] >= goal]
+        metrics = {
+            "val_accuracy": best, "test_accuracy": test["accuracy"], "test_loss": test["loss"],
+            "epochs": len(history), "steps": step,
+            "wall_s": round(time.perf_counter() - started, 3),
+            "train_samples_per_s": round(train_samples / train_time, 2) if train_time else None,
+            "time_to_target_s": reached[0] if reached else None, "target_accuracy": goal,
+            "confusion": test["confusion"], "classes": list(CLASSES), "seed": seed,
+            "versions": versions(), "history": history,
+        }
+        _log_final(writer, config, metrics)
+    finally:
+        writer.close()
+    with atomic_path(workdir / "metrics.json") as tmp:
+        tmp.write_text(json.dumps(metrics, indent=2))
+    return metrics
+
+
+def confusion_table(confusion, classes=CLASSES) -> str:
+    """The confusion matrix as aligned text, true classes down, predictions across."""
+    width = max(len(c) for c in classes) + 2
+    lines = ["true \\ predicted".ljust(width + 6) + "".join(c.rjust(width) for c in classes)]
+    for name, row in zip(classes, confusion, strict=True):
+        lines.append(name.ljust(width + 6) + "".join(str(v).rjust(width) for v in row))
+    return "\n".join(lines)
+
+
+def _log_final(writer, config, metrics):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from tensorboardX.summary import hparams
+
+    confusion = np.array(metrics["confusion"])
+    figure, axes = plt.subplots(figsize=(4, 4))
+    axes.imshow(confusion, cmap="Blues")
+    for (i, j), value in np.ndenumerate(confusion):
+        axes.text(j, i, str(value), ha="center", va="center")
+    axes.set(xticks=range(len(CLASSES)), xticklabels=CLASSES, yticks=range(len(CLASSES)),
+             yticklabels=CLASSES, xlabel="predicted", ylabel="true", title="test confusion")
+    writer.add_figure("test/confusion", figure, metrics["steps"])
+    plt.close(figure)
+    flat = {"model": config["model"]["name"], "optim": config["optim"]["name"],
+            "learning_rate": float(config["optim"]["learning_rate"]),
+            "batch_size": int(config["train"]["batch_size"]), "seed": int(config["seed"])}
+    flat |= {f"proportions/{k}": float(v) for k, v in config.get("proportions", {}).items()}
+    final = {"hparams/val_accuracy": metrics["val_accuracy"],
+             "hparams/test_accuracy": metrics["test_accuracy"]}
+    for summary in hparams(flat, final):
+        writer.file_writer.add_summary(summary)
+    for name, value in final.items():
+        writer.add_scalar(name, value, metrics["steps"])

@@ -1,0 +1,50 @@
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from flax import nnx
+
+from model import MODELS, build_model
+from shapes import InputError
+
+
+def _count(module) -> int:
+    return sum(p.size for p in jax.tree.leaves(nnx.state(module, nnx.Param)))
+
+
+def test_the_thesis_net_has_the_hand_counted_parameters():
+    conv = [5**3 * 1 * 10 + 10, 5**3 * 10 * 30 + 30, 3**3 * 30 * 40 + 40]
+    dense = [5**3 * 40 * 180 + 180, 180 * 4 + 4]  # 30 -> pool 3 -> 10 -> pool 2 -> 5
+    model = build_model({"name": "thesis"}, grid=30, num_classes=4, rngs=nnx.Rngs(0))
+    assert _count(model) == sum(conv) + sum(dense) == 972_134
+
+
+@pytest.mark.parametrize("name", MODELS)
+def test_every_model_maps_grids_to_logits_and_learns(name):
+    rngs = nnx.Rngs(params=0, dropout=1)
+    model = build_model({"name": name}, grid=30, num_classes=4, rngs=rngs)
+    voxels = jnp.asarray(np.random.default_rng(0).random((4, 30, 30, 30)) < 0.05, jnp.uint8)
+    model.eval()
+    logits = model(voxels)
+    assert logits.shape == (4, 4) and jnp.isfinite(logits).all()
+    model.train()
+    grads = nnx.grad(lambda m: m(voxels).sum())(model)
+    norms = [float(jnp.abs(g).sum()) for g in jax.tree.leaves(grads)]
+    assert all(np.isfinite(norms)) and sum(n > 0 for n in norms) > len(norms) // 2
+
+
+@pytest.mark.parametrize("grid", [16, 32])
+def test_models_adapt_to_the_grid_size(grid):
+    for name in MODELS:
+        model = build_model({"name": name}, grid=grid, num_classes=4, rngs=nnx.Rngs(0))
+        model.eval()
+        assert model(jnp.zeros((2, grid, grid, grid))).shape == (2, 4)
+
+
+def test_the_registry_names_bad_models():
+    with pytest.raises(InputError, match="unknown model 'pointnet'"):
+        build_model({"name": "pointnet"}, grid=30, num_classes=4, rngs=nnx.Rngs(0))
+    with pytest.raises(InputError, match=r"model thesis: .*unexpected keyword argument 'depth'"):
+        build_model({"name": "thesis", "depth": 3}, grid=30, num_classes=4, rngs=nnx.Rngs(0))
+    with pytest.raises(InputError, match=r"model thesis: .*one more entry than pools"):
+        build_model({"name": "thesis", "pools": [3]}, grid=30, num_classes=4, rngs=nnx.Rngs(0))

@@ -1,0 +1,153 @@
+import json
+
+import numpy as np
+import pytest
+from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
+
+from model import checkpoint as ckpt
+from model import training
+from model.training import augment, make_optimizer, score, train_and_evaluate
+from shapes import InputError
+from tests.helpers import REPO
+
+
+def smoke_config(tmp_path, *overrides) -> dict:
+    with initialize_config_dir(str(REPO / "configs"), version_base="1.3"):
+        config = compose("train", overrides=["experiment=smoke", f"data.cache={tmp_path}/cache",
+                                             *overrides])
+    return OmegaConf.to_container(config, resolve=True)
+
+
+def test_augmentations_are_symmetries_of_the_square_about_up():
+    rng = np.random.default_rng(0)
+    voxels = (rng.random((32, 6, 6, 6)) < 0.2).astype(np.uint8)
+    out = augment(voxels, rng, flip=True, rotate=True)
+    def symmetries(v):
+        return [np.rot90(m, k, axes=(0, 1)) for m in (v, v[::-1]) for k in range(4)]
+
+    for before, after in zip(voxels, out, strict=True):
+        assert any(np.array_equal(after, s) for s in symmetries(before))
+        # z (up) is never moved: each horizontal layer keeps its occupancy
+        assert before.sum(axis=(0, 1)).tolist() == after.sum(axis=(0, 1)).tolist()
+    assert not np.array_equal(out, voxels)
+    assert np.array_equal(augment(voxels, rng, flip=False, rotate=False), voxels)
+
+
+def test_score_counts_the_confusion_matrix():
+    probabilities = np.array([[0.9, 0.1], [0.2, 0.8], [0.6, 0.4], [0.3, 0.7]])
+    result = score(probabilities, np.array([0, 1, 1, 1]))
+    assert result["accuracy"] == 0.75
+    assert result["confusion"] == [[1, 0], [1, 2]]
+    assert result["loss"] == pytest.approx(-np.mean(np.log([0.9, 0.8, 0.4, 0.7])))
+
+
+def test_optimizer_schedules_and_names():
+    _, constant = make_optimizer({"name": "adam", "learning_rate": 0.01}, 100, 10)
+    _, cosine = make_optimizer({"name": "adam", "learning_rate": 0.01, "schedule": "cosine"},
+                               100, 10)
+    _, warm = make_optimizer({"name": "adamw", "learning_rate": 0.01, "weight_decay": 1e-4,
+                              "schedule": "warmup_cosine", "warmup_epochs": 2}, 100, 10)
+    assert float(constant(50)) == pytest.approx(0.01)
+    assert float(cosine(0)) == pytest.approx(0.01) and float(cosine(100)) == pytest.approx(0)
+    assert float(warm(0)) == 0 and float(warm(20)) == pytest.approx(0.01)
+    with pytest.raises(InputError, match="unknown optimizer 'rmsprop'"):
+        make_optimizer({"name": "rmsprop", "learning_rate": 0.01}, 10, 1)
+    with pytest.raises(InputError, match="unknown schedule 'step'"):
+        make_optimizer({"name": "adam", "learning_rate": 0.01, "schedule": "step"}, 10, 1)
+
+
+def test_a_run_writes_metrics_checkpoints_and_tensorboard(tmp_path):
+    metrics = train_and_evaluate(smoke_config(tmp_path), tmp_path / "run")
+    saved = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    assert saved == json.loads(json.dumps(metrics))
+    for key in ("val_accuracy", "test_accuracy", "epochs", "steps", "wall_s",
+                "train_samples_per_s", "time_to_target_s", "confusion", "seed", "versions"):
+        assert key in saved
+    assert saved["epochs"] == 1 and saved["steps"] == 4
+    assert np.array(saved["confusion"]).sum() == 32
+    assert 0 <= saved["test_accuracy"] <= 1
+    assert ckpt.latest_step(tmp_path / "run" / "checkpoints" / "last") == 4
+    assert ckpt.read_record(tmp_path / "run" / "checkpoints" / "best")["model"]["name"] == "thesis"
+    events = list((tmp_path / "run" / "tb").glob("events.out.tfevents.*"))
+    assert events
+    from tensorboardX.proto import event_pb2
+
+    tags = set()
+    for path in events:
+        data = path.read_bytes()
+        position = 0
+        while position < len(data):  # TFRecord: length, crc, payload, crc
+            length = int.from_bytes(data[position:position + 8], "little")
+            event = event_pb2.Event.FromString(data[position + 12:position + 12 + length])
+            tags |= {value.tag for value in event.summary.value}
+            position += 16 + length
+    assert {"train/loss", "train/accuracy", "train/learning_rate", "val/loss", "val/accuracy",
+            "test/confusion", "hparams/test_accuracy"} <= tags
+
+
+def test_resume_ends_with_the_metrics_of_an_uninterrupted_run(tmp_path, monkeypatch):
+    config = smoke_config(tmp_path, "train.epochs=2")
+    straight = train_and_evaluate(config, tmp_path / "straight")
+
+    real_save = ckpt.save
+
+    def save_then_stop(folder, step, state, record):
+        real_save(folder, step, state, record)
+        if folder.name == "last":
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(training.ckpt, "save", save_then_stop)
+    with pytest.raises(KeyboardInterrupt):
+        train_and_evaluate(config, tmp_path / "resumed")
+    assert not (tmp_path / "resumed" / "metrics.json").exists()
+    monkeypatch.setattr(training.ckpt, "save", real_save)
+    resumed = train_and_evaluate(config | {"train": config["train"] | {"resume": True}},
+                                 tmp_path / "resumed")
+    for key in ("val_accuracy", "test_accuracy", "test_loss", "epochs", "steps", "confusion"):
+        assert resumed[key] == straight[key], key
+    assert [h["val_loss"] for h in resumed["history"]] == \
+        [h["val_loss"] for h in straight["history"]]
+
+
+def test_the_same_seed_gives_the_same_metrics(tmp_path):
+    first = train_and_evaluate(smoke_config(tmp_path), tmp_path / "a")
+    second = train_and_evaluate(smoke_config(tmp_path), tmp_path / "b")
+    assert first["history"][0]["val_loss"] == second["history"][0]["val_loss"]
+    assert first["confusion"] == second["confusion"]
+
+
+def test_bad_runs_are_named_and_leave_the_run_folder_alone(tmp_path):
+    with pytest.raises(InputError, match=r"train.resume: no checkpoint"):
+        train_and_evaluate(smoke_config(tmp_path, "train.resume=true"), tmp_path / "empty")
+    assert not (tmp_path / "empty").exists()
+    train_and_evaluate(smoke_config(tmp_path), tmp_path / "run")
+    before = sorted(p.name for p in (tmp_path / "run").rglob("*"))
+    with pytest.raises(InputError, match=r"holds model .*thesis.*the config asks for .*voxnet"):
+        train_and_evaluate(smoke_config(tmp_path, "train.resume=true", "model=voxnet"),
+                           tmp_path / "run")
+    with pytest.raises(InputError, match=r"train.batch_size=100 is larger than the training"):
+        train_and_evaluate(smoke_config(tmp_path, "train.batch_size=100"), tmp_path / "run")
+    assert sorted(p.name for p in (tmp_path / "run").rglob("*")) == before
+
+
+def _dataset(folder, voxels, labels):
+    from shapes import CLASSES
+
+    folder.mkdir()
+    (folder / "dataset.yaml").write_text("seed: 0\n")
+    for split in ("train", "val", "test"):
+        np.savez(folder / f"{split}.npz", voxels=voxels, labels=labels, classes=np.array(CLASSES))
+
+
+@pytest.mark.parametrize(("voxels", "labels", "message"), [
+    (np.zeros((8, 30, 30, 20), np.uint8), np.zeros(8, int), "voxels must be N x s x s x s"),
+    (np.zeros((8, 30, 30, 30), np.uint8), np.full(8, 7), r"labels must lie in 0\.\.3"),
+    (np.zeros((8, 30, 30, 30), np.uint8), np.zeros(5, int), "5 labels for 8 grids"),
+])
+def test_malformed_datasets_are_named(tmp_path, voxels, labels, message):
+    _dataset(tmp_path / "data", voxels, labels)
+    with pytest.raises(InputError, match=message):
+        train_and_evaluate(smoke_config(tmp_path, f"data.dir={tmp_path}/data"), tmp_path / "run")
+    with pytest.raises(InputError, match="not a complete dataset"):
+        train_and_evaluate(smoke_config(tmp_path, f"data.dir={tmp_path}"), tmp_path / "run")

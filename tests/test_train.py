@@ -1,0 +1,55 @@
+"""train.py as a user runs it: tiny runs, a sweep, two devices, bad input."""
+
+import json
+import os
+
+import pytest
+
+from tests.helpers import REPO, run_script
+
+
+def _train(tmp_path, *overrides, env=None, flags=()):
+    return run_script(REPO / "train.py", *flags, "experiment=smoke",
+                      f"data.cache={tmp_path}/cache", *overrides, cwd=tmp_path, env=env)
+
+
+def test_a_smoke_run_prints_its_results(tmp_path):
+    result = _train(tmp_path, f"hydra.run.dir={tmp_path}/run")
+    assert result.returncode == 0, result.stderr
+    assert "test accuracy" in result.stdout and "true \\ predicted" in result.stdout
+    metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    assert metrics["epochs"] == 1
+    assert (tmp_path / "run" / ".hydra" / "config.yaml").is_file()
+
+
+def test_a_sweep_gives_each_run_its_folder(tmp_path):
+    result = _train(tmp_path, "model=thesis,multiview", "seed=0,1",
+                    f"hydra.sweep.dir={tmp_path}/sweep", flags=["-m"])
+    assert result.returncode == 0, result.stderr
+    runs = sorted((tmp_path / "sweep").glob("*/metrics.json"))
+    assert len(runs) == 4
+    for run in runs:
+        assert (run.parent / "tb").is_dir() and (run.parent / "checkpoints" / "best").is_dir()
+
+
+def test_training_is_data_parallel_over_local_devices(tmp_path):
+    env = os.environ | {"XLA_FLAGS": "--xla_force_host_platform_device_count=2"}
+    result = _train(tmp_path, f"hydra.run.dir={tmp_path}/run", env=env)
+    assert result.returncode == 0, result.stderr
+    assert "2 device(s)" in result.stdout
+    odd = _train(tmp_path, f"hydra.run.dir={tmp_path}/odd", "train.batch_size=15", env=env)
+    assert odd.returncode != 0
+    assert "train.batch_size=15 must be a positive multiple of the 2 devices" in odd.stderr
+
+
+@pytest.mark.parametrize(("overrides", "message"), [
+    (["model=pointnet"], "Could not find 'model/pointnet'"),
+    (["optim.name=rmsprop"], "error: unknown optimizer 'rmsprop'"),
+    (["train.resume=true"], "error: train.resume: no checkpoint in"),
+    (["data.dir=/nonexistent"], "error: /nonexistent is not a complete dataset"),
+])
+def test_bad_input_stops_with_a_clear_error(tmp_path, overrides, message):
+    result = _train(tmp_path, f"hydra.run.dir={tmp_path}/run", *overrides)
+    assert result.returncode != 0
+    assert message in result.stderr
+    assert not (tmp_path / "run" / "metrics.json").exists()
