@@ -4,7 +4,7 @@ from collections.abc import Mapping
 
 from flax import nnx
 
-from model.conv import conv_implementation
+from model.conv import implementation
 from model.nets import MultiViewNet, ResNet3D, ThesisNet, VoxNet
 from shapes import InputError
 
@@ -24,7 +24,7 @@ def build_model(config: Mapping, *, grid: int, num_classes: int, rngs: nnx.Rngs,
     if name not in MODELS:
         raise InputError(f"unknown model {name!r} (known: {', '.join(MODELS)})")
     try:
-        return MODELS[name](grid=grid, num_classes=num_classes, conv=conv_implementation(conv),
+        return MODELS[name](grid=grid, num_classes=num_classes, ops=implementation(conv),
                             rngs=rngs, **config)
     except (TypeError, ValueError) as error:
         raise InputError(f"model {name}: {error}") from None

@@ -1,16 +1,23 @@
-"""3D convolutions that are fast where XLA's own are slow, with one switch to choose among them.
+"""Fast 3D convolution and max pooling where XLA's own are slow, and the switch among them.
 
 XLA's native 3D convolution is slow on the CPU. The folded form is exact: it stacks the depth taps
 of the input into channels, so each 3D convolution becomes one 2D convolution, for which XLA's CPU
-backend is several times faster. Each implementation has `lax.conv_general_dilated`'s signature,
-so it plugs into `flax.nnx.Conv(conv_general_dilated=...)`.
+backend is several times faster. The fast form adds CPU kernels (model.cpu_kernels) where the folded
+one is still slow: the sparse first layer, and every kernel gradient; and its max pooling has a
+plain scatter for a gradient instead of XLA's select-and-scatter. Each convolution has
+`lax.conv_general_dilated`'s signature, so it plugs into `flax.nnx.Conv(conv_general_dilated=...)`;
+each pooling has `max_pool(x, size)`'s.
 """
 
+import functools
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import jax
+from flax import nnx
 from jax import lax
 
+from model import cpu_kernels
 from shapes import InputError
 
 NDHWC = ("NDHWC", "DHWIO", "NDHWC")
@@ -25,20 +32,20 @@ def folded_conv_general_dilated(lhs, rhs, window_strides, padding, lhs_dilation=
     Handles NDHWC inputs with DHWIO kernels, any strides and padding; anything else (dilation,
     feature groups, an output sharding, other ranks or layouts) goes to `lax.conv_general_dilated`.
     """
-    native = (lhs.ndim != 5 or feature_group_count != 1 or out_sharding is not None
-              or any(d != 1 for d in (lhs_dilation or ()) + (rhs_dilation or ()))
-              or lax.conv_dimension_numbers(lhs.shape, rhs.shape, dimension_numbers)
-              != lax.conv_dimension_numbers(lhs.shape, rhs.shape, NDHWC))
-    if native:
+    if not _is_plain_3d(lhs, rhs, lhs_dilation, rhs_dilation, dimension_numbers,
+                        feature_group_count, out_sharding):
         return lax.conv_general_dilated(
             lhs, rhs, window_strides, padding, lhs_dilation=lhs_dilation,
             rhs_dilation=rhs_dilation, dimension_numbers=dimension_numbers,
             feature_group_count=feature_group_count, precision=precision,
             preferred_element_type=preferred_element_type, out_sharding=out_sharding)
+    return _folded(lhs, rhs, tuple(window_strides), _pads(lhs, rhs, window_strides, padding),
+                   precision, preferred_element_type)
+
+
+def _folded(lhs, rhs, window_strides, padding, precision=None, preferred_element_type=None):
     batch, depth, _, _, channels = lhs.shape
     taps, kh, kw, _, features = rhs.shape
-    if isinstance(padding, str):
-        padding = lax.padtype_to_pads(lhs.shape[1:4], rhs.shape[:3], window_strides, padding)
     (front, back), *plane_padding = padding
     stride = window_strides[0]
     out_depth = (depth + front + back - taps) // stride + 1
@@ -55,16 +62,126 @@ def folded_conv_general_dilated(lhs, rhs, window_strides, padding, lhs_dilation=
     return out.reshape(batch, out_depth, *out.shape[1:])
 
 
-IMPLEMENTATIONS: dict[str, Callable] = {
-    "native": lax.conv_general_dilated,
-    "folded": folded_conv_general_dilated,
+def fast_conv_general_dilated(lhs, rhs, window_strides, padding, lhs_dilation=None,
+                              rhs_dilation=None, dimension_numbers=None, feature_group_count=1,
+                              precision=None, preferred_element_type=None, out_sharding=None):
+    """The folded convolution with CPU kernels for the sparse first layer and kernel gradients.
+
+    Falls back to the folded form for what it does not handle (see there), for non-float32
+    inputs, and where the kernels cannot be built.
+    """
+    plain = _is_plain_3d(lhs, rhs, lhs_dilation, rhs_dilation, dimension_numbers,
+                         feature_group_count, out_sharding)
+    if not (plain and lhs.dtype == rhs.dtype == jax.numpy.float32 and cpu_kernels.available()):
+        return folded_conv_general_dilated(
+            lhs, rhs, window_strides, padding, lhs_dilation=lhs_dilation,
+            rhs_dilation=rhs_dilation, dimension_numbers=dimension_numbers,
+            feature_group_count=feature_group_count, precision=precision,
+            preferred_element_type=preferred_element_type, out_sharding=out_sharding)
+    pads = _pads(lhs, rhs, window_strides, padding)
+    return _fast(lhs, rhs, tuple(window_strides), tuple(tuple(p) for p in pads))
+
+
+@functools.partial(jax.custom_vjp, nondiff_argnums=(2, 3))
+def _fast(x, kernel, strides, padding):
+    if x.shape[-1] == 1:  # the raw occupancy grid: mostly zeros
+        return cpu_kernels.sparse_forward(x, kernel, strides, padding)
+    if all(s == 1 for s in strides):
+        return cpu_kernels.dense_forward(x, kernel, padding)
+    return _folded(x, kernel, strides, padding)
+
+
+def _fast_forward(x, kernel, strides, padding):
+    return _fast(x, kernel, strides, padding), (x, kernel)
+
+
+def _fast_backward(strides, padding, residuals, dy):
+    x, kernel = residuals
+    # The input's gradient, a transposed convolution, is dead code (dropped) when x is data.
+    transposed = tuple((k - 1 - low, k - 1 - high)
+                       for k, (low, high) in zip(kernel.shape[:3], padding, strict=True))
+    if all(s == 1 for s in strides) and min(min(p) for p in transposed) >= 0:
+        flipped = kernel[::-1, ::-1, ::-1].transpose(0, 1, 2, 4, 3)
+        dx = cpu_kernels.dense_forward(dy, flipped, transposed)
+    else:
+        dx = jax.vjp(lambda v: _folded(v, kernel, strides, padding), x)[1](dy)[0]
+    if x.shape[-1] == 1:
+        dkernel = cpu_kernels.sparse_kernel_gradient(x, dy, kernel.shape, strides, padding)
+    elif all(s == 1 for s in strides):
+        dkernel = cpu_kernels.dense_kernel_gradient(x, dy, kernel.shape, padding)
+    else:
+        dkernel = jax.vjp(lambda k: _folded(x, k, strides, padding), kernel)[1](dy)[0]
+    return dx, dkernel
+
+
+_fast.defvjp(_fast_forward, _fast_backward)
+
+
+def _is_plain_3d(lhs, rhs, lhs_dilation, rhs_dilation, dimension_numbers, feature_group_count,
+                 out_sharding) -> bool:
+    """NDHWC x DHWIO, no dilation, no feature groups, no output sharding."""
+    return (lhs.ndim == 5 and feature_group_count == 1 and out_sharding is None
+            and all(d == 1 for d in (lhs_dilation or ()) + (rhs_dilation or ()))
+            and lax.conv_dimension_numbers(lhs.shape, rhs.shape, dimension_numbers)
+            == lax.conv_dimension_numbers(lhs.shape, rhs.shape, NDHWC))
+
+
+def _pads(lhs, rhs, window_strides, padding):
+    if isinstance(padding, str):
+        return lax.padtype_to_pads(lhs.shape[1:4], rhs.shape[:3], window_strides, padding)
+    return padding
+
+
+def xla_max_pool(x, size: int):
+    """Max pooling over size^3 windows with stride size, SAME padding (XLA's reduce-window)."""
+    return nnx.max_pool(x, (size,) * 3, (size,) * 3, padding="SAME")
+
+
+def fast_max_pool(x, size: int):
+    """`xla_max_pool` with a scatter for a gradient, where the windows tile the input."""
+    tiles = x.ndim == 5 and all(n % size == 0 for n in x.shape[1:4])
+    if not (tiles and x.dtype == jax.numpy.float32 and cpu_kernels.available()):
+        return xla_max_pool(x, size)
+    return _fast_max_pool(x, size)
+
+
+@functools.partial(jax.custom_vjp, nondiff_argnums=(1,))
+def _fast_max_pool(x, size):
+    return xla_max_pool(x, size)  # without a gradient to take, XLA's is the fastest
+
+
+def _fast_max_pool_forward(x, size):
+    pooled, argmax = cpu_kernels.max_pool_forward(x, (size,) * 3)
+    return pooled, (argmax, x.shape)
+
+
+def _fast_max_pool_backward(size, residuals, dy):
+    argmax, shape = residuals
+    return (cpu_kernels.max_pool_backward(dy, argmax, shape),)
+
+
+_fast_max_pool.defvjp(_fast_max_pool_forward, _fast_max_pool_backward)
+
+
+@dataclass(frozen=True)
+class Ops:
+    """The 3D layers' implementations a model is built with."""
+
+    conv: Callable
+    max_pool: Callable
+
+
+IMPLEMENTATIONS: dict[str, Ops] = {
+    "native": Ops(lax.conv_general_dilated, xla_max_pool),
+    "folded": Ops(folded_conv_general_dilated, xla_max_pool),
+    "fast": Ops(fast_conv_general_dilated, fast_max_pool),
 }
 
 
-def conv_implementation(name: str = "auto") -> Callable:
-    """The convolution by name; "auto" is folded on the CPU and XLA's own (cuDNN) elsewhere."""
+def implementation(name: str = "auto") -> Ops:
+    """The 3D layers by name; "auto" is the fast ones on the CPU, XLA's own (cuDNN) elsewhere."""
     if name == "auto":
-        name = "folded" if jax.default_backend() == "cpu" else "native"
+        name = "fast" if jax.default_backend() == "cpu" else "native"
     if name not in IMPLEMENTATIONS:
         known = ", ".join(["auto", *IMPLEMENTATIONS])
         raise InputError(f"unknown convolution {name!r} (known: {known})")

@@ -1,15 +1,18 @@
 """The classifiers: the thesis' network (Table 2.1), VoxNet, a residual 3D CNN, a multi-view 2D CNN.
 
 Each takes occupancy grids (batch, s, s, s) of any dtype and returns class logits (softmax is in the
-loss). `conv` is the convolution function of the 3D layers (see model.conv).
+loss). `ops` are the implementations of the 3D layers (see model.conv).
 """
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 
 import jax.numpy as jnp
 from flax import nnx
-from jax import lax
+
+from model.conv import IMPLEMENTATIONS, Ops
+
+XLA = IMPLEMENTATIONS["native"]
 
 
 def _grids(x) -> jnp.ndarray:
@@ -26,14 +29,14 @@ class ThesisNet(nnx.Module):
     def __init__(self, *, grid: int = 30, num_classes: int = 4,
                  channels: Sequence[int] = (10, 30, 40), kernels: Sequence[int] = (5, 5, 3),
                  pools: Sequence[int] = (3, 2), dense: int = 180,
-                 conv: Callable = lax.conv_general_dilated, rngs: nnx.Rngs):
+                 ops: Ops = XLA, rngs: nnx.Rngs):
         if not len(channels) == len(kernels) == len(pools) + 1:
             raise ValueError("thesis: channels and kernels need one more entry than pools")
         widths = [1, *channels]
         self.convs = nnx.List([
             nnx.Conv(widths[i], widths[i + 1], (k, k, k), padding="SAME",
-                     conv_general_dilated=conv, rngs=rngs) for i, k in enumerate(kernels)])
-        self.pools = tuple(pools)
+                     conv_general_dilated=ops.conv, rngs=rngs) for i, k in enumerate(kernels)])
+        self.pools, self.max_pool = tuple(pools), ops.max_pool
         side = grid
         for pool in pools:
             side = math.ceil(side / pool)
@@ -45,8 +48,7 @@ class ThesisNet(nnx.Module):
         for i, conv in enumerate(self.convs):
             x = nnx.relu(conv(x))
             if i < len(self.pools):
-                p = self.pools[i]
-                x = nnx.max_pool(x, (p, p, p), (p, p, p), padding="SAME")
+                x = self.max_pool(x, self.pools[i])
         return self.logits(nnx.relu(self.hidden(x.reshape(x.shape[0], -1))))
 
 
@@ -56,20 +58,21 @@ class VoxNet(nnx.Module):
 
     def __init__(self, *, grid: int = 30, num_classes: int = 4, filters: int = 32,
                  dense: int = 128, dropout: Sequence[float] = (0.2, 0.3, 0.4),
-                 conv: Callable = lax.conv_general_dilated, rngs: nnx.Rngs):
+                 ops: Ops = XLA, rngs: nnx.Rngs):
         self.conv1 = nnx.Conv(1, filters, (5, 5, 5), strides=2, padding="VALID",
-                              conv_general_dilated=conv, rngs=rngs)
+                              conv_general_dilated=ops.conv, rngs=rngs)
         self.conv2 = nnx.Conv(filters, filters, (3, 3, 3), padding="VALID",
-                              conv_general_dilated=conv, rngs=rngs)
-        side = ((grid - 5) // 2 + 1 - 2) // 2
+                              conv_general_dilated=ops.conv, rngs=rngs)
+        side = math.ceil(((grid - 5) // 2 + 1 - 2) / 2)  # SAME pooling
         self.drops = nnx.List([nnx.Dropout(rate, rngs=rngs) for rate in dropout])
+        self.max_pool = ops.max_pool
         self.hidden = nnx.Linear(side**3 * filters, dense, rngs=rngs)
         self.logits = nnx.Linear(dense, num_classes, rngs=rngs)
 
     def __call__(self, x):
         x = self.drops[0](nnx.leaky_relu(self.conv1(_grids(x)), 0.1))
         x = nnx.leaky_relu(self.conv2(x), 0.1)
-        x = self.drops[1](nnx.max_pool(x, (2, 2, 2), (2, 2, 2)))
+        x = self.drops[1](self.max_pool(x, 2))
         x = self.drops[2](nnx.relu(self.hidden(x.reshape(x.shape[0], -1))))
         return self.logits(x)
 
@@ -77,11 +80,10 @@ class VoxNet(nnx.Module):
 class ResidualBlock(nnx.Module):
     """Two 3^3 convolutions with batch norm, and a shortcut (a 1^3 projection if shapes differ)."""
 
-    def __init__(self, features_in: int, features: int, stride: int, conv: Callable,
-                 rngs: nnx.Rngs):
+    def __init__(self, features_in: int, features: int, stride: int, ops: Ops, rngs: nnx.Rngs):
         def conv3(c_in, c_out, s):
             return nnx.Conv(c_in, c_out, (3, 3, 3), strides=s, padding="SAME", use_bias=False,
-                            conv_general_dilated=conv, rngs=rngs)
+                            conv_general_dilated=ops.conv, rngs=rngs)
 
         self.conv1, self.norm1 = conv3(features_in, features, stride), nnx.BatchNorm(features,
                                                                                      rngs=rngs)
@@ -101,20 +103,21 @@ class ResNet3D(nnx.Module):
 
     def __init__(self, *, grid: int = 30, num_classes: int = 4, stem: int = 16,
                  stages: Sequence[int] = (32, 64), dropout: float = 0.2,
-                 conv: Callable = lax.conv_general_dilated, rngs: nnx.Rngs):
+                 ops: Ops = XLA, rngs: nnx.Rngs):
         del grid  # global pooling makes the network independent of the grid size
         self.stem = nnx.Conv(1, stem, (5, 5, 5), padding="SAME", use_bias=False,
-                             conv_general_dilated=conv, rngs=rngs)
+                             conv_general_dilated=ops.conv, rngs=rngs)
         self.stem_norm = nnx.BatchNorm(stem, rngs=rngs)
         widths = [stem, *stages]
-        self.blocks = nnx.List([ResidualBlock(widths[i], widths[i + 1], 2, conv, rngs)
+        self.blocks = nnx.List([ResidualBlock(widths[i], widths[i + 1], 2, ops, rngs)
                                 for i in range(len(stages))])
         self.drop = nnx.Dropout(dropout, rngs=rngs)
         self.logits = nnx.Linear(widths[-1], num_classes, rngs=rngs)
+        self.max_pool = ops.max_pool
 
     def __call__(self, x):
         x = nnx.relu(self.stem_norm(self.stem(_grids(x))))
-        x = nnx.max_pool(x, (2, 2, 2), (2, 2, 2), padding="SAME")
+        x = self.max_pool(x, 2)
         for block in self.blocks:
             x = block(x)
         return self.logits(self.drop(x.mean(axis=(1, 2, 3))))
@@ -130,8 +133,8 @@ class MultiViewNet(nnx.Module):
 
     def __init__(self, *, grid: int = 30, num_classes: int = 4,
                  channels: Sequence[int] = (32, 64), dense: int = 128, dropout: float = 0.3,
-                 rngs: nnx.Rngs, conv: Callable | None = None):
-        del conv  # 2D convolutions only: XLA's are fast everywhere
+                 rngs: nnx.Rngs, ops: Ops = XLA):
+        del ops  # 2D layers only: XLA's are fast everywhere
         widths = [grid, *channels]
         self.convs = nnx.List([nnx.Conv(widths[i], widths[i + 1], (3, 3), padding="SAME",
                                         rngs=rngs) for i in range(len(channels))])

@@ -4,37 +4,47 @@ import numpy as np
 import pytest
 from jax import lax
 
-from model.conv import NDHWC, conv_implementation, folded_conv_general_dilated
+from model import cpu_kernels
+from model.conv import (
+    NDHWC,
+    fast_conv_general_dilated,
+    folded_conv_general_dilated,
+    implementation,
+)
 from shapes import InputError
 
 
-def _both(x, w, strides, padding):
+def _both(x, w, strides, padding, implementation):
     def native(x, w):
         return lax.conv_general_dilated(x, w, strides, padding, dimension_numbers=NDHWC)
 
-    def folded(x, w):
-        return folded_conv_general_dilated(x, w, strides, padding, dimension_numbers=NDHWC)
+    def other(x, w):
+        return implementation(x, w, strides, padding, dimension_numbers=NDHWC)
 
-    return native, folded
+    return native, other
 
 
+@pytest.mark.parametrize("implementation", [folded_conv_general_dilated,
+                                            fast_conv_general_dilated], ids=["folded", "fast"])
 @pytest.mark.parametrize(("shape", "kernel", "strides", "padding"), [
     ((2, 12, 12, 12, 1), (5, 5, 5, 1, 4), (1, 1, 1), "SAME"),
     ((2, 10, 9, 8, 3), (3, 3, 3, 3, 5), (1, 1, 1), "SAME"),
     ((2, 13, 13, 13, 2), (5, 5, 5, 2, 3), (2, 2, 2), "VALID"),
     ((1, 9, 10, 11, 2), (3, 5, 3, 2, 2), (2, 1, 1), ((1, 2), (2, 2), (0, 1))),
+    ((3, 13, 13, 13, 1), (5, 5, 5, 1, 6), (2, 2, 2), "VALID"),
+    ((2, 8, 8, 8, 11), (3, 3, 3, 11, 17), (1, 1, 1), ((0, 2), (1, 1), (2, 0))),
 ])
-def test_folded_equals_native_forward_and_gradients(shape, kernel, strides, padding):
+def test_equals_native_forward_and_gradients(shape, kernel, strides, padding, implementation):
     rng = np.random.default_rng(0)
-    x = jnp.asarray(rng.random(shape) < 0.3, dtype=jnp.float32)
+    x = jnp.asarray(rng.random(shape) < 0.3, dtype=jnp.float32) * rng.normal(size=shape)
     w = jnp.asarray(rng.normal(size=kernel), dtype=jnp.float32)
-    native, folded = _both(x, w, strides, padding)
-    expected, actual = native(x, w), folded(x, w)
+    native, other = _both(x, w, strides, padding, implementation)
+    expected, actual = native(x, w), jax.jit(other)(x, w)
     assert actual.shape == expected.shape
     np.testing.assert_allclose(actual, expected, rtol=1e-5, atol=1e-5)
     cotangent = jnp.asarray(rng.normal(size=expected.shape), dtype=jnp.float32)
-    for got, want in zip(jax.vjp(folded, x, w)[1](cotangent), jax.vjp(native, x, w)[1](cotangent),
-                         strict=True):
+    for got, want in zip(jax.jit(lambda x, w, c: jax.vjp(other, x, w)[1](c))(x, w, cotangent),
+                         jax.vjp(native, x, w)[1](cotangent), strict=True):
         np.testing.assert_allclose(got, want, rtol=1e-4, atol=1e-4)
 
 
@@ -48,8 +58,12 @@ def test_unsupported_convolutions_go_to_xla():
     np.testing.assert_array_equal(grouped, expected)
 
 
-def test_auto_picks_folded_on_the_cpu_and_unknown_names_are_named():
+def test_the_cpu_kernels_build_here():
+    assert cpu_kernels.available()
+
+
+def test_auto_picks_the_fast_one_on_the_cpu_and_unknown_names_are_named():
     assert jax.default_backend() == "cpu"
-    assert conv_implementation("auto") is folded_conv_general_dilated
+    assert implementation("auto").conv is fast_conv_general_dilated
     with pytest.raises(InputError, match="unknown convolution 'winograd'"):
-        conv_implementation("winograd")
+        implementation("winograd")

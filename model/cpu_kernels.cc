@@ -1,0 +1,331 @@
+// 3D convolution and pooling kernels for the CPU, where XLA's own are slow.
+//
+// Layouts are those of the Python side: input NDHWC, kernel DHWIO, output NDHWC, float32.
+//
+// Sparse input (SparseConvForward, SparseConvKernelGradient): both passes visit only the nonzero
+// input values, so their cost is (nonzeros x kernel volume x output channels) instead of
+// (voxels x ...): a partial-view occupancy grid is ~3-5 % full. Each nonzero input value
+// x[b, v, c] adds x * kernel[k, c, :] to output voxel u, where u * stride = v + pad_low - k.
+//
+// Dense forward pass (DenseConvForward), stride 1: the caller pads the input spatially (so every
+// tap of every output voxel falls inside it) and the kernel's output channels to a multiple of
+// 16. Eight neighbouring output voxels x 16 channels stay in registers over all taps and input
+// channels. The input gradient of a convolution is one too (flipped kernel, padded gradient).
+//
+// Dense kernel gradient (DenseConvKernelGradient), stride 1: the caller pads the input
+// spatially (so no tap falls outside it) and its channels to a multiple of 8, and the output
+// gradient's channels to a multiple of 16. For each tap, an 8 x 16 block of the gradient stays in
+// registers while it sums over all output voxels of a sample.
+//
+// Max pooling (MaxPoolForward, MaxPoolBackward) over non-overlapping windows that tile the input:
+// the forward pass records which element of each window was the first largest, the backward pass
+// sends each gradient there, as XLA's select-and-scatter does.
+#include <cstdint>
+#include <algorithm>
+#include <cstring>
+#include <vector>
+
+#include "xla/ffi/api/ffi.h"
+
+namespace ffi = xla::ffi;
+
+namespace {
+
+struct Geometry {
+  int64_t batch, in[3], channels, taps[3], features, out[3], stride[3], pad[3];
+};
+
+Geometry MakeGeometry(ffi::Span<const int64_t> input, ffi::Span<const int64_t> kernel,
+                      ffi::Span<const int64_t> output, int64_t sd, int64_t sh, int64_t sw,
+                      int64_t pd, int64_t ph, int64_t pw) {
+  Geometry g;
+  g.batch = input[0];
+  g.channels = input[4];
+  g.features = kernel[4];
+  for (int i = 0; i < 3; ++i) {
+    g.in[i] = input[1 + i];
+    g.taps[i] = kernel[i];
+    g.out[i] = output[1 + i];
+  }
+  g.stride[0] = sd, g.stride[1] = sh, g.stride[2] = sw;
+  g.pad[0] = pd, g.pad[1] = ph, g.pad[2] = pw;
+  return g;
+}
+
+// Calls visit(input value, output voxel offset, kernel offset) for every (nonzero input value,
+// kernel tap) pair of sample b whose output voxel lies in the output.
+template <typename Visit>
+void ForEachContribution(const Geometry& g, const float* x, int64_t b, Visit visit) {
+  const int64_t in_voxels = g.in[0] * g.in[1] * g.in[2];
+  const float* sample = x + b * in_voxels * g.channels;
+  for (int64_t d = 0; d < g.in[0]; ++d)
+    for (int64_t h = 0; h < g.in[1]; ++h)
+      for (int64_t w = 0; w < g.in[2]; ++w)
+        for (int64_t c = 0; c < g.channels; ++c) {
+          const float value = sample[((d * g.in[1] + h) * g.in[2] + w) * g.channels + c];
+          if (value == 0.0f) continue;
+          for (int64_t i = 0; i < g.taps[0]; ++i) {
+            const int64_t ud = d + g.pad[0] - i;
+            if (ud < 0 || ud % g.stride[0] || ud / g.stride[0] >= g.out[0]) continue;
+            for (int64_t j = 0; j < g.taps[1]; ++j) {
+              const int64_t uh = h + g.pad[1] - j;
+              if (uh < 0 || uh % g.stride[1] || uh / g.stride[1] >= g.out[1]) continue;
+              for (int64_t k = 0; k < g.taps[2]; ++k) {
+                const int64_t uw = w + g.pad[2] - k;
+                if (uw < 0 || uw % g.stride[2] || uw / g.stride[2] >= g.out[2]) continue;
+                const int64_t out_voxel =
+                    ((b * g.out[0] + ud / g.stride[0]) * g.out[1] + uh / g.stride[1]) *
+                        g.out[2] + uw / g.stride[2];
+                const int64_t tap = ((i * g.taps[1] + j) * g.taps[2] + k) * g.channels + c;
+                visit(value, out_voxel * g.features, tap * g.features);
+              }
+            }
+          }
+        }
+}
+
+ffi::Error Forward(ffi::Buffer<ffi::F32> x, ffi::Buffer<ffi::F32> kernel,
+                   ffi::ResultBuffer<ffi::F32> y, int64_t sd, int64_t sh, int64_t sw,
+                   int64_t pd, int64_t ph, int64_t pw) {
+  const Geometry g = MakeGeometry(x.dimensions(), kernel.dimensions(), y->dimensions(), sd, sh,
+                                  sw, pd, ph, pw);
+  const float* in = x.typed_data();
+  const float* weights = kernel.typed_data();
+  float* out = y->typed_data();
+  const int64_t features = g.features;
+  const int64_t per_sample = g.out[0] * g.out[1] * g.out[2] * features;
+#pragma omp parallel for schedule(dynamic, 1)
+  for (int64_t b = 0; b < g.batch; ++b) {
+    std::memset(out + b * per_sample, 0, per_sample * sizeof(float));
+    ForEachContribution(g, in, b, [&](float value, int64_t o, int64_t t) {
+      float* __restrict__ target = out + o;
+      const float* __restrict__ source = weights + t;
+#pragma omp simd
+      for (int64_t f = 0; f < features; ++f) target[f] += value * source[f];
+    });
+  }
+  return ffi::Error::Success();
+}
+
+ffi::Error KernelGradient(ffi::Buffer<ffi::F32> x, ffi::Buffer<ffi::F32> dy,
+                          ffi::ResultBuffer<ffi::F32> dkernel, int64_t sd, int64_t sh,
+                          int64_t sw, int64_t pd, int64_t ph, int64_t pw) {
+  const Geometry g = MakeGeometry(x.dimensions(), dkernel->dimensions(), dy.dimensions(), sd,
+                                  sh, sw, pd, ph, pw);
+  const float* in = x.typed_data();
+  const float* grad = dy.typed_data();
+  float* out = dkernel->typed_data();
+  const int64_t features = g.features;
+  const int64_t size = g.taps[0] * g.taps[1] * g.taps[2] * g.channels * features;
+  std::memset(out, 0, size * sizeof(float));
+#pragma omp parallel
+  {
+    std::vector<float> local(size, 0.0f);
+#pragma omp for schedule(dynamic, 1)
+    for (int64_t b = 0; b < g.batch; ++b) {
+      ForEachContribution(g, in, b, [&](float value, int64_t o, int64_t t) {
+        float* __restrict__ target = local.data() + t;
+        const float* __restrict__ source = grad + o;
+#pragma omp simd
+        for (int64_t f = 0; f < features; ++f) target[f] += value * source[f];
+      });
+    }
+#pragma omp critical
+    for (int64_t i = 0; i < size; ++i) out[i] += local[i];
+  }
+  return ffi::Error::Success();
+}
+
+typedef float Lanes __attribute__((vector_size(64)));  // 16 floats
+
+// V neighbouring output voxels along w, 16 output channels from f0: sums over taps and channels.
+template <int V>
+void DenseBlock(const float* input, const float* weights, float* target, const int64_t* in,
+                const int64_t* taps, int64_t channels, int64_t features, int64_t b, int64_t d,
+                int64_t h, int64_t w0, int64_t f0) {
+  Lanes sums[V] = {};
+  for (int64_t i = 0; i < taps[0]; ++i)
+    for (int64_t j = 0; j < taps[1]; ++j)
+      for (int64_t k = 0; k < taps[2]; ++k) {
+        const float* v = input + (((b * in[1] + d + i) * in[2] + h + j) * in[3] + w0 + k) *
+                                     channels;
+        const float* wt = weights + ((i * taps[1] + j) * taps[2] + k) * channels * features + f0;
+        for (int64_t c = 0; c < channels; ++c, wt += features) {
+          Lanes lanes;
+          std::memcpy(&lanes, wt, sizeof(lanes));
+          for (int n = 0; n < V; ++n) sums[n] += v[n * channels + c] * lanes;
+        }
+      }
+  for (int n = 0; n < V; ++n) std::memcpy(target + n * features, &sums[n], sizeof(Lanes));
+}
+
+using BlockFunction = void (*)(const float*, const float*, float*, const int64_t*,
+                               const int64_t*, int64_t, int64_t, int64_t, int64_t, int64_t,
+                               int64_t, int64_t);
+constexpr int kBlock = 8;
+constexpr BlockFunction kBlocks[kBlock + 1] = {nullptr,       DenseBlock<1>, DenseBlock<2>,
+                                               DenseBlock<3>, DenseBlock<4>, DenseBlock<5>,
+                                               DenseBlock<6>, DenseBlock<7>, DenseBlock<8>};
+
+ffi::Error DenseForward(ffi::Buffer<ffi::F32> x, ffi::Buffer<ffi::F32> kernel,
+                        ffi::ResultBuffer<ffi::F32> y) {
+  const auto in_span = x.dimensions(), taps_span = kernel.dimensions(), out = y->dimensions();
+  const int64_t in[4] = {in_span[0], in_span[1], in_span[2], in_span[3]};
+  const int64_t taps[3] = {taps_span[0], taps_span[1], taps_span[2]};
+  const int64_t batch = in[0], channels = in_span[4], features = out[4];
+  // Blocks of equal width: 10 -> 5 + 5, 30 -> 8 + 8 + 7 + 7.
+  const int64_t blocks = (out[3] + kBlock - 1) / kBlock;
+  const float* input = x.typed_data();
+  const float* weights = kernel.typed_data();
+  float* result = y->typed_data();
+#pragma omp parallel for collapse(2) schedule(dynamic, 4)
+  for (int64_t b = 0; b < batch; ++b)
+    for (int64_t d = 0; d < out[1]; ++d)
+      for (int64_t h = 0; h < out[2]; ++h)
+        for (int64_t block = 0, w0 = 0; block < blocks; ++block) {
+          const int64_t width = (out[3] - w0) / (blocks - block);
+          for (int64_t f0 = 0; f0 < features; f0 += 16)
+            kBlocks[width](input, weights,
+                           result + (((b * out[1] + d) * out[2] + h) * out[3] + w0) * features +
+                               f0,
+                           in, taps, channels, features, b, d, h, w0, f0);
+          w0 += width;
+        }
+  return ffi::Error::Success();
+}
+
+ffi::Error DenseKernelGradient(ffi::Buffer<ffi::F32> x, ffi::Buffer<ffi::F32> dy,
+                               ffi::ResultBuffer<ffi::F32> dkernel) {
+  const auto in = x.dimensions(), out = dy.dimensions(), taps = dkernel->dimensions();
+  const int64_t batch = in[0], channels = in[4], features = out[4];
+  const int64_t size = taps[0] * taps[1] * taps[2] * channels * features;
+  const float* input = x.typed_data();
+  const float* grad = dy.typed_data();
+  float* result = dkernel->typed_data();
+  std::memset(result, 0, size * sizeof(float));
+#pragma omp parallel
+  {
+    std::vector<float> local(size, 0.0f);
+#pragma omp for schedule(dynamic, 1)
+    for (int64_t b = 0; b < batch; ++b)
+      for (int64_t i = 0; i < taps[0]; ++i)
+        for (int64_t j = 0; j < taps[1]; ++j)
+          for (int64_t k = 0; k < taps[2]; ++k)
+            for (int64_t c0 = 0; c0 < channels; c0 += 8)
+              for (int64_t f0 = 0; f0 < features; f0 += 16) {
+                Lanes sums[8] = {};
+                for (int64_t d = 0; d < out[1]; ++d)
+                  for (int64_t h = 0; h < out[2]; ++h) {
+                    const float* g = grad + (((b * out[1] + d) * out[2] + h) * out[3]) *
+                                                features + f0;
+                    const float* v = input + (((b * in[1] + d + i) * in[2] + h + j) * in[3] +
+                                              k) * channels + c0;
+                    for (int64_t w = 0; w < out[3]; ++w, g += features, v += channels) {
+                      Lanes lanes;
+                      std::memcpy(&lanes, g, sizeof(lanes));
+                      for (int c = 0; c < 8; ++c) sums[c] += v[c] * lanes;
+                    }
+                  }
+                float* target = local.data() +
+                                (((i * taps[1] + j) * taps[2] + k) * channels + c0) * features +
+                                f0;
+                for (int c = 0; c < 8; ++c)
+                  for (int f = 0; f < 16; ++f) target[c * features + f] += sums[c][f];
+              }
+#pragma omp critical
+    for (int64_t n = 0; n < size; ++n) result[n] += local[n];
+  }
+  return ffi::Error::Success();
+}
+
+ffi::Error MaxPoolForward(ffi::Buffer<ffi::F32> x, ffi::ResultBuffer<ffi::F32> y,
+                          ffi::ResultBuffer<ffi::S32> argmax) {
+  const auto in = x.dimensions(), out = y->dimensions();
+  const int64_t batch = in[0], channels = in[4];
+  const int64_t win[3] = {in[1] / out[1], in[2] / out[2], in[3] / out[3]};
+  const float* input = x.typed_data();
+  float* result = y->typed_data();
+  int32_t* where = argmax->typed_data();
+#pragma omp parallel for
+  for (int64_t b = 0; b < batch; ++b)
+    for (int64_t d = 0; d < out[1]; ++d)
+      for (int64_t h = 0; h < out[2]; ++h)
+        for (int64_t w = 0; w < out[3]; ++w) {
+          const int64_t o = (((b * out[1] + d) * out[2] + h) * out[3] + w) * channels;
+          float* __restrict__ best = result + o;
+          int32_t* __restrict__ at = where + o;
+          for (int64_t i = 0; i < win[0]; ++i)
+            for (int64_t j = 0; j < win[1]; ++j)
+              for (int64_t k = 0; k < win[2]; ++k) {
+                const int64_t v = (((b * in[1] + d * win[0] + i) * in[2] + h * win[1] + j) *
+                                       in[3] + w * win[2] + k) * channels;
+                const float* __restrict__ value = input + v;
+                if (i == 0 && j == 0 && k == 0) {
+                  for (int64_t c = 0; c < channels; ++c)
+                    best[c] = value[c], at[c] = static_cast<int32_t>(v + c);
+                  continue;
+                }
+                for (int64_t c = 0; c < channels; ++c) {
+                  const bool larger = value[c] > best[c];  // strictly: the first maximum wins
+                  best[c] = larger ? value[c] : best[c];
+                  at[c] = larger ? static_cast<int32_t>(v + c) : at[c];
+                }
+              }
+        }
+  return ffi::Error::Success();
+}
+
+ffi::Error MaxPoolBackward(ffi::Buffer<ffi::F32> dy, ffi::Buffer<ffi::S32> argmax,
+                           ffi::ResultBuffer<ffi::F32> dx) {
+  const int64_t outputs = dy.element_count(), inputs = dx->element_count();
+  const float* grad = dy.typed_data();
+  const int32_t* where = argmax.typed_data();
+  float* result = dx->typed_data();
+  std::memset(result, 0, inputs * sizeof(float));
+  // Windows do not overlap: no two outputs send to one input.
+#pragma omp parallel for
+  for (int64_t n = 0; n < outputs; ++n) result[where[n]] = grad[n];
+  return ffi::Error::Success();
+}
+
+}  // namespace
+
+#define VOXGRASP_ATTRS                                                                \
+  .Attr<int64_t>("sd").Attr<int64_t>("sh").Attr<int64_t>("sw").Attr<int64_t>("pd")  \
+      .Attr<int64_t>("ph").Attr<int64_t>("pw")
+
+XLA_FFI_DEFINE_HANDLER_SYMBOL(SparseConvForward, Forward,
+                              ffi::Ffi::Bind()
+                                  .Arg<ffi::Buffer<ffi::F32>>()
+                                  .Arg<ffi::Buffer<ffi::F32>>()
+                                  .Ret<ffi::Buffer<ffi::F32>>() VOXGRASP_ATTRS);
+
+XLA_FFI_DEFINE_HANDLER_SYMBOL(SparseConvKernelGradient, KernelGradient,
+                              ffi::Ffi::Bind()
+                                  .Arg<ffi::Buffer<ffi::F32>>()
+                                  .Arg<ffi::Buffer<ffi::F32>>()
+                                  .Ret<ffi::Buffer<ffi::F32>>() VOXGRASP_ATTRS);
+
+XLA_FFI_DEFINE_HANDLER_SYMBOL(DenseConvKernelGradient, DenseKernelGradient,
+                              ffi::Ffi::Bind()
+                                  .Arg<ffi::Buffer<ffi::F32>>()
+                                  .Arg<ffi::Buffer<ffi::F32>>()
+                                  .Ret<ffi::Buffer<ffi::F32>>());
+
+XLA_FFI_DEFINE_HANDLER_SYMBOL(MaxPool3dForward, MaxPoolForward,
+                              ffi::Ffi::Bind()
+                                  .Arg<ffi::Buffer<ffi::F32>>()
+                                  .Ret<ffi::Buffer<ffi::F32>>()
+                                  .Ret<ffi::Buffer<ffi::S32>>());
+
+XLA_FFI_DEFINE_HANDLER_SYMBOL(MaxPool3dBackward, MaxPoolBackward,
+                              ffi::Ffi::Bind()
+                                  .Arg<ffi::Buffer<ffi::F32>>()
+                                  .Arg<ffi::Buffer<ffi::S32>>()
+                                  .Ret<ffi::Buffer<ffi::F32>>());
+
+XLA_FFI_DEFINE_HANDLER_SYMBOL(DenseConvForward, DenseForward,
+                              ffi::Ffi::Bind()
+                                  .Arg<ffi::Buffer<ffi::F32>>()
+                                  .Arg<ffi::Buffer<ffi::F32>>()
+                                  .Ret<ffi::Buffer<ffi::F32>>());
