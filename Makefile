@@ -30,6 +30,7 @@ $(VENV)/.installed: pyproject.toml
 
 demo: setup
 	$(PY) -m shapes.generate out=data/thesis
+	$(PY) train.py data.dir=data/thesis train.epochs=8 hydra.run.dir=outputs/demo
 
 test: setup
 	$(PY) -m ruff check .

@@ -20,6 +20,7 @@ train:
   eval_batch_size: 200
   target_accuracy: null   # stop once validation accuracy reaches it
   resume: false           # continue the run in hydra.run.dir from its last checkpoint
+  export: null            # a folder to copy the best checkpoint and metrics.json to
   log_every: 10           # steps between TensorBoard points
   augment:
     flip: true            # mirror images

@@ -17,6 +17,9 @@
 // gradient's channels to a multiple of 16. For each tap, an 8 x 16 block of the gradient stays in
 // registers while it sums over all output voxels of a sample.
 //
+// Kernel gradients are summed per sample, then over the samples in order, so that they do not
+// depend on how the threads shared the work.
+//
 // Max pooling (MaxPoolForward, MaxPoolBackward) over non-overlapping windows that tile the input:
 // the forward pass records which element of each window was the first largest, the backward pass
 // sends each gradient there, as XLA's select-and-scatter does.
@@ -84,6 +87,17 @@ void ForEachContribution(const Geometry& g, const float* x, int64_t b, Visit vis
         }
 }
 
+// out[n] = sum over samples b, in order, of partial[b * size + n]: the same sums whatever the
+// number of threads, so training is reproducible.
+void SumSamples(const float* partial, int64_t batch, int64_t size, float* out) {
+#pragma omp parallel for schedule(static)
+  for (int64_t n = 0; n < size; ++n) {
+    float total = 0.0f;
+    for (int64_t b = 0; b < batch; ++b) total += partial[b * size + n];
+    out[n] = total;
+  }
+}
+
 ffi::Error Forward(ffi::Buffer<ffi::F32> x, ffi::Buffer<ffi::F32> kernel,
                    ffi::ResultBuffer<ffi::F32> y, int64_t sd, int64_t sh, int64_t sw,
                    int64_t pd, int64_t ph, int64_t pw) {
@@ -117,22 +131,18 @@ ffi::Error KernelGradient(ffi::Buffer<ffi::F32> x, ffi::Buffer<ffi::F32> dy,
   float* out = dkernel->typed_data();
   const int64_t features = g.features;
   const int64_t size = g.taps[0] * g.taps[1] * g.taps[2] * g.channels * features;
-  std::memset(out, 0, size * sizeof(float));
-#pragma omp parallel
-  {
-    std::vector<float> local(size, 0.0f);
-#pragma omp for schedule(dynamic, 1)
-    for (int64_t b = 0; b < g.batch; ++b) {
-      ForEachContribution(g, in, b, [&](float value, int64_t o, int64_t t) {
-        float* __restrict__ target = local.data() + t;
-        const float* __restrict__ source = grad + o;
+  std::vector<float> partial(g.batch * size, 0.0f);
+#pragma omp parallel for schedule(dynamic, 1)
+  for (int64_t b = 0; b < g.batch; ++b) {
+    float* sample = partial.data() + b * size;
+    ForEachContribution(g, in, b, [&](float value, int64_t o, int64_t t) {
+      float* __restrict__ target = sample + t;
+      const float* __restrict__ source = grad + o;
 #pragma omp simd
-        for (int64_t f = 0; f < features; ++f) target[f] += value * source[f];
-      });
-    }
-#pragma omp critical
-    for (int64_t i = 0; i < size; ++i) out[i] += local[i];
+      for (int64_t f = 0; f < features; ++f) target[f] += value * source[f];
+    });
   }
+  SumSamples(partial.data(), g.batch, size, out);
   return ffi::Error::Success();
 }
 
@@ -202,39 +212,34 @@ ffi::Error DenseKernelGradient(ffi::Buffer<ffi::F32> x, ffi::Buffer<ffi::F32> dy
   const float* input = x.typed_data();
   const float* grad = dy.typed_data();
   float* result = dkernel->typed_data();
-  std::memset(result, 0, size * sizeof(float));
-#pragma omp parallel
-  {
-    std::vector<float> local(size, 0.0f);
-#pragma omp for schedule(dynamic, 1)
-    for (int64_t b = 0; b < batch; ++b)
-      for (int64_t i = 0; i < taps[0]; ++i)
-        for (int64_t j = 0; j < taps[1]; ++j)
-          for (int64_t k = 0; k < taps[2]; ++k)
-            for (int64_t c0 = 0; c0 < channels; c0 += 8)
-              for (int64_t f0 = 0; f0 < features; f0 += 16) {
-                Lanes sums[8] = {};
-                for (int64_t d = 0; d < out[1]; ++d)
-                  for (int64_t h = 0; h < out[2]; ++h) {
-                    const float* g = grad + (((b * out[1] + d) * out[2] + h) * out[3]) *
-                                                features + f0;
-                    const float* v = input + (((b * in[1] + d + i) * in[2] + h + j) * in[3] +
-                                              k) * channels + c0;
-                    for (int64_t w = 0; w < out[3]; ++w, g += features, v += channels) {
-                      Lanes lanes;
-                      std::memcpy(&lanes, g, sizeof(lanes));
-                      for (int c = 0; c < 8; ++c) sums[c] += v[c] * lanes;
-                    }
+  std::vector<float> partial(batch * size, 0.0f);
+#pragma omp parallel for schedule(dynamic, 1)
+  for (int64_t b = 0; b < batch; ++b)
+    for (int64_t i = 0; i < taps[0]; ++i)
+      for (int64_t j = 0; j < taps[1]; ++j)
+        for (int64_t k = 0; k < taps[2]; ++k)
+          for (int64_t c0 = 0; c0 < channels; c0 += 8)
+            for (int64_t f0 = 0; f0 < features; f0 += 16) {
+              Lanes sums[8] = {};
+              for (int64_t d = 0; d < out[1]; ++d)
+                for (int64_t h = 0; h < out[2]; ++h) {
+                  const float* g = grad + (((b * out[1] + d) * out[2] + h) * out[3]) *
+                                              features + f0;
+                  const float* v = input + (((b * in[1] + d + i) * in[2] + h + j) * in[3] +
+                                            k) * channels + c0;
+                  for (int64_t w = 0; w < out[3]; ++w, g += features, v += channels) {
+                    Lanes lanes;
+                    std::memcpy(&lanes, g, sizeof(lanes));
+                    for (int c = 0; c < 8; ++c) sums[c] += v[c] * lanes;
                   }
-                float* target = local.data() +
-                                (((i * taps[1] + j) * taps[2] + k) * channels + c0) * features +
-                                f0;
-                for (int c = 0; c < 8; ++c)
-                  for (int f = 0; f < 16; ++f) target[c * features + f] += sums[c][f];
-              }
-#pragma omp critical
-    for (int64_t n = 0; n < size; ++n) result[n] += local[n];
-  }
+                }
+              float* target = partial.data() + b * size +
+                              (((i * taps[1] + j) * taps[2] + k) * channels + c0) * features +
+                              f0;
+              for (int c = 0; c < 8; ++c)
+                std::memcpy(target + c * features, &sums[c], sizeof(Lanes));
+            }
+  SumSamples(partial.data(), batch, size, result);
   return ffi::Error::Success();
 }
 

@@ -8,10 +8,13 @@ best. `workdir` receives checkpoints/, tb/ (TensorBoard) and metrics.json.
 import contextlib
 import hashlib
 import json
+import os
 import platform
+import shutil
 import sys
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
 
@@ -31,6 +34,8 @@ from shapes.dataset import SPLITS, DatasetSpec, load_split, write_dataset
 DEFAULT_TARGET = 0.85
 OPTIMIZERS = ("adam", "adamw", "sgd")
 SCHEDULES = ("constant", "cosine", "warmup_cosine")
+EPOCH_TAGS = {"train_loss": "train/loss_epoch", "train_accuracy": "train/accuracy_epoch",
+              "val_loss": "val/loss", "val_accuracy": "val/accuracy"}
 
 
 def load_data(config: Mapping) -> tuple[dict, Path]:
@@ -151,133 +156,194 @@ def versions() -> dict:
     return found
 
 
+@dataclass
+class Run:
+    """What one training run holds between epochs."""
+
+    config: Mapping
+    workdir: Path
+    splits: dict
+    model: nnx.Module
+    optimizer: nnx.Optimizer
+    schedule: Callable
+    sharding: NamedSharding
+    record: dict
+    history: list = field(default_factory=list)
+    step: int = 0
+    best: float = -1.0
+    train_time: float = 0.0
+    train_samples: int = 0
+
+    @property
+    def last_dir(self) -> Path:
+        return self.workdir / "checkpoints" / "last"
+
+    @property
+    def best_dir(self) -> Path:
+        return self.workdir / "checkpoints" / "best"
+
+
 def train_and_evaluate(config: Mapping, workdir) -> dict:
     """Train the configured model, score the best state on the test split; returns the metrics."""
-    workdir = Path(workdir)
+    from tensorboardX import SummaryWriter
+
+    run = prepare(config, Path(workdir))
     train_cfg = config["train"]
-    last_dir, best_dir = workdir / "checkpoints" / "last", workdir / "checkpoints" / "best"
+    target = train_cfg.get("target_accuracy")
+    print(f"seed {config['seed']}; {len(jax.local_devices())} device(s); "
+          f"versions {versions()}", flush=True)
+    writer = SummaryWriter(str(run.workdir / "tb"))
+    started = time.perf_counter() - (run.history[-1]["elapsed_s"] if run.history else 0.0)
+    try:
+        for epoch in range(len(run.history), int(train_cfg["epochs"])):
+            if target is not None and run.history and run.history[-1]["val_accuracy"] >= target:
+                break
+            train_epoch(run, epoch, writer, started)
+        best_state, _ = ckpt.restore(run.best_dir, {"model": ckpt.abstract_state(run.model)})
+        nnx.update(run.model, best_state["model"])
+        test_x, test_y = run.splits["test"]
+        test = score(predict(run.model, test_x, int(train_cfg["eval_batch_size"]), run.sharding),
+                     test_y)
+        goal = DEFAULT_TARGET if target is None else target
+        reached = [h["elapsed_s"] for h in run.history if h["val_accuracy"] >= goal]
+        metrics = {
+            "val_accuracy": run.best, "test_accuracy": test["accuracy"],
+            "test_loss": test["loss"], "epochs": len(run.history), "steps": run.step,
+            "wall_s": round(time.perf_counter() - started, 3),
+            "train_samples_per_s": (round(run.train_samples / run.train_time, 2)
+                                    if run.train_time else None),
+            "time_to_target_s": reached[0] if reached else None, "target_accuracy": goal,
+            "confusion": test["confusion"], "classes": list(CLASSES), "seed": config["seed"],
+            "versions": versions(), "history": run.history,
+        }
+        _log_final(writer, config, metrics)
+    finally:
+        writer.close()
+    with atomic_path(run.workdir / "metrics.json") as tmp:
+        tmp.write_text(json.dumps(metrics, indent=2))
+    if train_cfg.get("export"):
+        export(run.best_dir, run.workdir / "metrics.json", Path(train_cfg["export"]))
+    return metrics
+
+
+def prepare(config: Mapping, workdir: Path) -> Run:
+    """Check the config, load the data, build model and optimizer, restore them on resume.
+
+    Everything that can be wrong with the input fails here, before the run folder is written.
+    """
+    train_cfg = config["train"]
+    last_dir = workdir / "checkpoints" / "last"
     make_optimizer(config["optim"], 1, 1)  # bad names fail before any work
     if train_cfg.get("resume") and ckpt.latest_step(last_dir) is None:
         raise InputError(f"train.resume: no checkpoint in {last_dir}")
     splits, data_folder = load_data(config)
-    (train_x, train_y), (val_x, val_y), (test_x, test_y) = (splits[s] for s in SPLITS)
-    grid = train_x.shape[1]
+    train_x = splits["train"][0]
     devices = jax.local_devices()
-    batch_size, eval_batch = int(train_cfg["batch_size"]), int(train_cfg["eval_batch_size"])
-    for name, size in (("train.batch_size", batch_size), ("train.eval_batch_size", eval_batch)):
+    batch_size = int(train_cfg["batch_size"])
+    for name in ("batch_size", "eval_batch_size"):
+        size = int(train_cfg[name])
         if size <= 0 or size % len(devices):
-            raise InputError(f"{name}={size} must be a positive multiple of the "
+            raise InputError(f"train.{name}={size} must be a positive multiple of the "
                              f"{len(devices)} devices")
     steps_per_epoch = len(train_x) // batch_size
     if steps_per_epoch == 0:
         raise InputError(f"train.batch_size={batch_size} is larger than the training split "
                          f"({len(train_x)})")
-    epochs = int(train_cfg["epochs"])
-    seed = int(config["seed"])
-    model_cfg = dict(config["model"])
+    seed, grid, model_cfg = int(config["seed"]), train_x.shape[1], dict(config["model"])
     model = build_model(model_cfg, grid=grid, num_classes=len(CLASSES),
                         rngs=nnx.Rngs(params=seed, dropout=seed + 1),
                         conv=config.get("conv", "auto"))
-    tx, schedule = make_optimizer(config["optim"], epochs * steps_per_epoch, steps_per_epoch)
+    tx, schedule = make_optimizer(config["optim"], int(train_cfg["epochs"]) * steps_per_epoch,
+                                  steps_per_epoch)
     optimizer = nnx.Optimizer(model, tx, wrt=nnx.Param)
-
     mesh = jax.make_mesh((len(devices),), ("batch",), devices=devices,
                          axis_types=(jax.sharding.AxisType.Auto,))
-    batch_sharding = NamedSharding(mesh, PartitionSpec("batch"))
     nnx.update((model, optimizer), jax.device_put(nnx.state((model, optimizer)),
                                                   NamedSharding(mesh, PartitionSpec())))
     record = {"model": model_cfg, "grid": grid, "classes": list(CLASSES), "seed": seed,
-              "optim": dict(config["optim"]), "data": str(data_folder)}
-    history, start_epoch, step, best, elapsed_before = [], 0, 0, -1.0, 0.0
+              "optim": dict(config["optim"]), "data": str(data_folder),
+              "dataset": yaml.safe_load((data_folder / "dataset.yaml").read_text())}
+    run = Run(config, workdir, splits, model, optimizer, schedule,
+              NamedSharding(mesh, PartitionSpec("batch")), record)
     if train_cfg.get("resume"):
-        saved_record = ckpt.read_record(last_dir)
-        if saved_record["model"] != model_cfg or saved_record["grid"] != grid:
-            raise InputError(f"train.resume: {last_dir} holds model {saved_record['model']}, "
+        saved = ckpt.read_record(last_dir)
+        if saved["model"] != model_cfg or saved["grid"] != grid:
+            raise InputError(f"train.resume: {last_dir} holds model {saved['model']}, "
                              f"the config asks for {model_cfg}")
-        state, saved_record = ckpt.restore(last_dir, {"model": ckpt.abstract_state(model),
-                                                      "optimizer": ckpt.abstract_state(optimizer)})
+        state, saved = ckpt.restore(last_dir, {"model": ckpt.abstract_state(model),
+                                               "optimizer": ckpt.abstract_state(optimizer)})
         nnx.update(model, state["model"])
         nnx.update(optimizer, state["optimizer"])
-        history, step = saved_record["history"], saved_record["step"]
-        start_epoch, best = len(history), max(h["val_accuracy"] for h in history)
-        elapsed_before = history[-1]["elapsed_s"]
-        print(f"resuming {workdir} after epoch {start_epoch}", flush=True)
+        run.history, run.step = saved["history"], saved["step"]
+        run.best = max(h["val_accuracy"] for h in run.history)
+        print(f"resuming {workdir} after epoch {len(run.history)}", flush=True)
+    return run
 
-    from tensorboardX import SummaryWriter
+
+def train_epoch(run: Run, epoch: int, writer, started: float) -> None:
+    """One pass over the training split, then validation and checkpoints."""
     from tqdm import tqdm
 
-    target = train_cfg.get("target_accuracy")
-    print(f"seed {seed}; {len(devices)} device(s); versions {versions()}", flush=True)
-    writer = SummaryWriter(str(workdir / "tb"))
-    started = time.perf_counter() - elapsed_before
-    train_time, train_samples = 0.0, 0
-    try:
-        for epoch in range(start_epoch, epochs):
-            if target is not None and history and history[-1]["val_accuracy"] >= target:
-                break
-            rng = np.random.default_rng([seed, epoch])
-            order = rng.permutation(len(train_x))[:steps_per_epoch * batch_size]
-            model.train()
-            bar = tqdm(range(steps_per_epoch), desc=f"epoch {epoch + 1}/{epochs}", leave=False,
-                       disable=not sys.stderr.isatty())
-            losses, accuracies = [], []
-            for i in bar:
-                index = np.sort(order[i * batch_size:(i + 1) * batch_size])
-                voxels = augment(train_x[index], rng, **train_cfg["augment"])
-                tick = time.perf_counter()
-                loss, accuracy = train_step(model, optimizer,
-                                            jax.device_put(voxels, batch_sharding),
-                                            jax.device_put(train_y[index], batch_sharding))
-                loss, accuracy = float(loss), float(accuracy)
-                if step > 0:  # the first step compiles
-                    train_time += time.perf_counter() - tick
-                    train_samples += batch_size
-                losses.append(loss)
-                accuracies.append(accuracy)
-                if step % int(train_cfg["log_every"]) == 0:
-                    writer.add_scalar("train/loss", loss, step)
-                    writer.add_scalar("train/accuracy", accuracy, step)
-                    writer.add_scalar("train/learning_rate", float(schedule(step)), step)
-                bar.set_postfix(loss=f"{loss:.3f}", acc=f"{accuracy:.3f}")
-                step += 1
-            val = score(predict(model, val_x, eval_batch, batch_sharding), val_y)
-            entry = {"epoch": epoch + 1, "step": step, "train_loss": float(np.mean(losses)),
-                     "train_accuracy": float(np.mean(accuracies)), "val_loss": val["loss"],
-                     "val_accuracy": val["accuracy"],
-                     "elapsed_s": round(time.perf_counter() - started, 3)}
-            history.append(entry)
-            for name in ("train_loss", "train_accuracy", "val_loss", "val_accuracy"):
-                writer.add_scalar(name.replace("_", "/", 1) + "_epoch" * name.startswith("train"),
-                                  entry[name], epoch + 1)
-            print(f"epoch {epoch + 1}/{epochs}  loss {entry['train_loss']:.4f}  "
-                  f"train {entry['train_accuracy']:.4f}  val {entry['val_accuracy']:.4f}  "
-                  f"({entry['elapsed_s']:.0f} s)", flush=True)
-            saved = record | {"history": history, "step": step}
-            if val["accuracy"] > best:
-                best = val["accuracy"]
-                ckpt.save(best_dir, step, {"model": nnx.state(model)}, saved)
-            ckpt.save(last_dir, step, {"model": nnx.state(model),
-                                       "optimizer": nnx.state(optimizer)}, saved)
-        best_state, _ = ckpt.restore(best_dir, {"model": ckpt.abstract_state(model)})
-        nnx.update(model, best_state["model"])
-        test = score(predict(model, test_x, eval_batch, batch_sharding), test_y)
-        goal = DEFAULT_TARGET if target is None else target
-        reached = [h["elapsed_s"] for h in history if h["val_accuracy"] >= goal]
-        metrics = {
-            "val_accuracy": best, "test_accuracy": test["accuracy"], "test_loss": test["loss"],
-            "epochs": len(history), "steps": step,
-            "wall_s": round(time.perf_counter() - started, 3),
-            "train_samples_per_s": round(train_samples / train_time, 2) if train_time else None,
-            "time_to_target_s": reached[0] if reached else None, "target_accuracy": goal,
-            "confusion": test["confusion"], "classes": list(CLASSES), "seed": seed,
-            "versions": versions(), "history": history,
-        }
-        _log_final(writer, config, metrics)
-    finally:
-        writer.close()
-    with atomic_path(workdir / "metrics.json") as tmp:
-        tmp.write_text(json.dumps(metrics, indent=2))
-    return metrics
+    train_cfg = run.config["train"]
+    (train_x, train_y), (val_x, val_y) = run.splits["train"], run.splits["val"]
+    batch_size = int(train_cfg["batch_size"])
+    steps = len(train_x) // batch_size
+    # Shuffling and augmentation depend on (seed, epoch) alone, so a resumed run sees the same.
+    rng = np.random.default_rng([int(run.config["seed"]), epoch])
+    order = rng.permutation(len(train_x))[:steps * batch_size]
+    run.model.train()
+    bar = tqdm(range(steps), desc=f"epoch {epoch + 1}/{train_cfg['epochs']}", leave=False,
+               disable=not sys.stderr.isatty())
+    losses, accuracies = [], []
+    for i in bar:
+        index = np.sort(order[i * batch_size:(i + 1) * batch_size])
+        voxels = augment(train_x[index], rng, **train_cfg["augment"])
+        tick = time.perf_counter()
+        loss, accuracy = train_step(run.model, run.optimizer,
+                                    jax.device_put(voxels, run.sharding),
+                                    jax.device_put(train_y[index], run.sharding))
+        loss, accuracy = float(loss), float(accuracy)
+        if run.step > 0:  # the first step compiles
+            run.train_time += time.perf_counter() - tick
+            run.train_samples += batch_size
+        losses.append(loss)
+        accuracies.append(accuracy)
+        if run.step % int(train_cfg["log_every"]) == 0:
+            writer.add_scalar("train/loss", loss, run.step)
+            writer.add_scalar("train/accuracy", accuracy, run.step)
+            writer.add_scalar("train/learning_rate", float(run.schedule(run.step)), run.step)
+        bar.set_postfix(loss=f"{loss:.3f}", acc=f"{accuracy:.3f}")
+        run.step += 1
+    val = score(predict(run.model, val_x, int(train_cfg["eval_batch_size"]), run.sharding), val_y)
+    entry = {"epoch": epoch + 1, "step": run.step, "train_loss": float(np.mean(losses)),
+             "train_accuracy": float(np.mean(accuracies)), "val_loss": val["loss"],
+             "val_accuracy": val["accuracy"], "elapsed_s": round(time.perf_counter() - started, 3)}
+    run.history.append(entry)
+    for name, tag in EPOCH_TAGS.items():
+        writer.add_scalar(tag, entry[name], epoch + 1)
+    print(f"epoch {epoch + 1}/{train_cfg['epochs']}  loss {entry['train_loss']:.4f}  "
+          f"train {entry['train_accuracy']:.4f}  val {entry['val_accuracy']:.4f}  "
+          f"({entry['elapsed_s']:.0f} s)", flush=True)
+    record = run.record | {"history": run.history, "step": run.step}
+    if val["accuracy"] > run.best:
+        run.best = val["accuracy"]
+        ckpt.save(run.best_dir, run.step, {"model": nnx.state(run.model)}, record)
+    ckpt.save(run.last_dir, run.step, {"model": nnx.state(run.model),
+                                       "optimizer": nnx.state(run.optimizer)}, record)
+
+
+def export(checkpoint_dir: Path, metrics_file: Path, target: Path) -> None:
+    """Copy a best checkpoint and its metrics to `target`, replacing it whole or not at all."""
+    staging = target.with_name(f".{target.name}.new")
+    shutil.rmtree(staging, ignore_errors=True)
+    shutil.copytree(checkpoint_dir, staging)
+    shutil.copy2(metrics_file, staging / "metrics.json")
+    previous = target.with_name(f".{target.name}.old")
+    if target.exists():
+        os.replace(target, previous)
+    os.replace(staging, target)
+    shutil.rmtree(previous, ignore_errors=True)
+    print(f"exported the best checkpoint to {target}", flush=True)
 
 
 def confusion_table(confusion, classes=CLASSES) -> str:

@@ -67,3 +67,21 @@ def test_auto_picks_the_fast_one_on_the_cpu_and_unknown_names_are_named():
     assert implementation("auto").conv is fast_conv_general_dilated
     with pytest.raises(InputError, match="unknown convolution 'winograd'"):
         implementation("winograd")
+
+
+def test_fast_gradients_are_bitwise_repeatable():
+    """Kernel gradients are summed in a fixed order, whatever the threads did."""
+    rng = np.random.default_rng(1)
+    for shape, kernel in (((16, 12, 12, 12, 1), (5, 5, 5, 1, 10)),
+                          ((16, 6, 6, 6, 10), (5, 5, 5, 10, 30))):
+        x = jnp.asarray(rng.random(shape) < 0.2, dtype=jnp.float32)
+        w = jnp.asarray(rng.normal(size=kernel), dtype=jnp.float32)
+
+        def loss(w, x=x):
+            out = fast_conv_general_dilated(x, w, (1, 1, 1), "SAME", dimension_numbers=NDHWC)
+            return (out**2).sum()
+
+        grad = jax.jit(jax.grad(loss))
+        first = np.asarray(grad(w))
+        for _ in range(5):
+            np.testing.assert_array_equal(np.asarray(grad(w)), first)
