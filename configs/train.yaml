@@ -7,7 +7,7 @@ defaults:
   - experiment: null
 
 seed: 0
-conv: auto            # 3D convolution: auto (folded on the CPU, XLA's elsewhere) | folded | native
+conv: auto            # 3D layers: auto (fast kernels on the CPU, XLA's elsewhere) | fast | folded | native
 
 data:
   dir: null           # a folder written by shapes.generate; null: the dataset above, cached
