@@ -1,0 +1,1 @@
+"""The scene pipeline on Open3D: from a scanned scene to classified parts and grasping points."""
