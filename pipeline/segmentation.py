@@ -1,0 +1,98 @@
+"""Scene segmentation building blocks on Open3D's KD-tree and NumPy (PCL's are not in Open3D).
+
+Normals with their surface variation (PCL's curvature), Difference of Normals, Euclidean cluster
+extraction with PCL's semantics, and the thesis' background test (a cluster whose normals are
+mostly aligned is the support surface).
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from shapes import InputError
+
+
+@dataclass(frozen=True)
+class Normals:
+    """Unit normals oriented toward a view point, and the surface variation
+    lambda_min / (lambda_0 + lambda_1 + lambda_2) of each point's neighbourhood (0: flat)."""
+
+    vectors: np.ndarray
+    curvature: np.ndarray
+
+
+def estimate_normals(points: np.ndarray, radius: float, viewpoint=(0.0, 0.0, 0.0),
+                     max_neighbours: int | None = None) -> Normals:
+    """Normals from the covariance of the neighbours within `radius`, as PCL's radius search;
+    `max_neighbours` caps them to the nearest ones (faster, but a smaller scale in dense parts).
+
+    A point with fewer than 3 neighbours has a zero normal and curvature 0.
+    """
+    import open3d as o3d
+
+    if not radius > 0:
+        raise InputError(f"normal radius must be > 0, got {radius}")
+    cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.asarray(points, float)))
+    search = (o3d.geometry.KDTreeSearchParamRadius(radius) if max_neighbours is None
+              else o3d.geometry.KDTreeSearchParamHybrid(radius, max_neighbours))
+    cloud.estimate_covariances(search)
+    covariances = np.asarray(cloud.covariances)
+    values, vectors = np.linalg.eigh(covariances)  # ascending eigenvalues
+    normals = vectors[:, :, 0]
+    total = values.sum(axis=1)
+    curvature = np.divide(values[:, 0], total, out=np.zeros(len(total)), where=total > 0)
+    degenerate = total <= 0
+    normals[degenerate] = 0
+    toward = np.asarray(viewpoint, float) - points
+    normals *= np.where(np.sum(normals * toward, axis=1) < 0, -1.0, 1.0)[:, None]
+    return Normals(normals, np.clip(curvature, 0, 1 / 3))
+
+
+def difference_of_normals(points: np.ndarray, small: float, large: float,
+                          viewpoint=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """DoN = (n(small radius) - n(large radius)) / 2 per point (Ioannou et al. 2012); its norm
+    lies in [0, 1]: 0 where the surface looks the same at both scales."""
+    if not 0 < small < large:
+        raise InputError(f"DoN radii must satisfy 0 < small < large, got {small}, {large}")
+    return (estimate_normals(points, small, viewpoint).vectors
+            - estimate_normals(points, large, viewpoint).vectors) / 2
+
+
+def euclidean_clusters(points: np.ndarray, tolerance: float, min_size: int = 1,
+                       max_size: int | None = None) -> list[np.ndarray]:
+    """PCL's Euclidean cluster extraction: points chained by neighbours closer than `tolerance`;
+    clusters smaller than min_size or larger than max_size are dropped. Largest first."""
+    import open3d as o3d
+
+    if not tolerance > 0:
+        raise InputError(f"cluster tolerance must be > 0, got {tolerance}")
+    if len(points) == 0:
+        return []
+    cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.asarray(points, float)))
+    # DBSCAN with one point per core is exactly single-linkage at distance eps.
+    labels = np.asarray(cloud.cluster_dbscan(eps=tolerance, min_points=1))
+    order = np.argsort(labels, kind="stable")
+    bounds = np.flatnonzero(np.diff(labels[order])) + 1
+    clusters = [c for c in np.split(order, bounds)
+                if len(c) >= min_size and (max_size is None or len(c) <= max_size)]
+    return sorted(clusters, key=len, reverse=True)
+
+
+def aligned_fraction(normals: np.ndarray, tolerance_deg: float = 15.0) -> tuple[float, np.ndarray]:
+    """The fraction of `normals` within `tolerance_deg` of their dominant direction, and that
+    direction (the principal axis of the normals, signed like their mean)."""
+    normals = normals[np.linalg.norm(normals, axis=1) > 0]
+    if len(normals) == 0:
+        return 0.0, np.zeros(3)
+    _, vectors = np.linalg.eigh(normals.T @ normals)
+    dominant = vectors[:, -1]
+    if dominant @ normals.sum(axis=0) < 0:
+        dominant = -dominant
+    aligned = normals @ dominant >= np.cos(np.radians(tolerance_deg))
+    return float(aligned.mean()), dominant
+
+
+def is_background(normals: np.ndarray, threshold: float = 0.8,
+                  tolerance_deg: float = 15.0) -> bool:
+    """The thesis' test: a cluster is the support surface when >= threshold of its normals align."""
+    return aligned_fraction(normals, tolerance_deg)[0] >= threshold

@@ -1,0 +1,75 @@
+import numpy as np
+import pytest
+
+from pipeline.segmentation import (
+    aligned_fraction,
+    difference_of_normals,
+    estimate_normals,
+    euclidean_clusters,
+    is_background,
+)
+from shapes import InputError
+
+
+def _plane(n=40, size=1.0, z=0.0):
+    u = np.linspace(-size / 2, size / 2, n)
+    x, y = np.meshgrid(u, u)
+    return np.c_[x.ravel(), y.ravel(), np.full(x.size, z)]
+
+
+def _sphere(n=2000, radius=0.1, centre=(0, 0, 0.1), seed=0):
+    v = np.random.default_rng(seed).normal(size=(n, 3))
+    return np.asarray(centre) + radius * v / np.linalg.norm(v, axis=1, keepdims=True)
+
+
+def test_normals_of_a_plane_face_the_viewpoint_and_it_is_flat():
+    normals = estimate_normals(_plane(), radius=0.08, viewpoint=(0, 0, 5))
+    assert np.allclose(normals.vectors, [0, 0, 1], atol=1e-6)
+    assert normals.curvature.max() < 1e-6
+    below = estimate_normals(_plane(), radius=0.08, viewpoint=(0, 0, -5))
+    assert np.allclose(below.vectors, [0, 0, -1], atol=1e-6)
+
+
+def test_normals_of_a_sphere_are_radial_and_curved():
+    points = _sphere(4000)
+    normals = estimate_normals(points, radius=0.03, viewpoint=(0, 0, 0.1))  # from its centre
+    radial = (points - [0, 0, 0.1]) / 0.1
+    assert np.abs(np.sum(normals.vectors * -radial, axis=1)).min() > 0.95
+    assert np.median(normals.curvature) > 1e-3
+
+
+def test_don_is_zero_on_a_plane_and_large_on_an_object_at_its_scale():
+    flat = difference_of_normals(_plane(), 0.05, 0.2, viewpoint=(0, 0, 5))
+    assert np.linalg.norm(flat, axis=1).max() < 1e-6
+    scene = np.concatenate([_plane(60), _sphere(2000)])  # a ball of radius 0.1 on the plane
+    # The large radius spans the ball: there the two normals differ, far out on the floor not.
+    don = np.linalg.norm(difference_of_normals(scene, 0.03, 0.2, viewpoint=(0, -1, 2)), axis=1)
+    on_ball = don[3600:]
+    far_floor = don[:3600][np.linalg.norm(scene[:3600, :2], axis=1) > 0.4]
+    assert np.median(on_ball) > 0.3
+    assert far_floor.max() < 1e-6
+    with pytest.raises(InputError, match="0 < small < large"):
+        difference_of_normals(_plane(), 0.2, 0.1)
+
+
+def test_euclidean_clusters_follow_pcl_semantics():
+    a = _sphere(300, 0.05, (0, 0, 0))
+    b = _sphere(200, 0.05, (1, 0, 0), seed=1)
+    lonely = np.array([[5.0, 5, 5]])
+    clusters = euclidean_clusters(np.concatenate([a, b, lonely]), tolerance=0.05)
+    assert [len(c) for c in clusters] == [300, 200, 1]
+    assert set(clusters[1].tolist()) == set(range(300, 500))
+    assert [len(c) for c in euclidean_clusters(np.concatenate([a, b, lonely]), 0.05,
+                                               min_size=2, max_size=250)] == [200]
+    assert euclidean_clusters(np.zeros((0, 3)), 0.1) == []
+
+
+def test_the_background_test_tells_a_table_from_a_box_and_a_ball():
+    table = estimate_normals(_plane(60, 1.0) + np.random.default_rng(0).normal(0, 1e-3, (3600, 3)),
+                             0.05, viewpoint=(0, -1, 2)).vectors
+    ball = estimate_normals(_sphere(3000), 0.03, viewpoint=(0, -1, 2)).vectors
+    # Three faces of a box seen from a corner: no direction holds 80 % of the normals.
+    box = np.repeat(np.eye(3), 100, axis=0)
+    fraction, up = aligned_fraction(table)
+    assert fraction > 0.95 and abs(up[2]) > 0.99
+    assert is_background(table) and not is_background(ball) and not is_background(box)
