@@ -1,8 +1,8 @@
 """Scene segmentation building blocks on Open3D's KD-tree and NumPy (PCL's are not in Open3D).
 
 Normals with their surface variation (PCL's curvature), Difference of Normals, Euclidean cluster
-extraction with PCL's semantics, and the thesis' background test (a cluster whose normals are
-mostly aligned is the support surface).
+extraction and region growing with PCL's semantics, and the thesis' background test (a cluster
+whose normals are mostly aligned is the support surface).
 """
 
 from dataclasses import dataclass
@@ -96,3 +96,44 @@ def is_background(normals: np.ndarray, threshold: float = 0.8,
                   tolerance_deg: float = 15.0) -> bool:
     """The thesis' test: a cluster is the support surface when >= threshold of its normals align."""
     return aligned_fraction(normals, tolerance_deg)[0] >= threshold
+
+
+def region_growing(points: np.ndarray, normals: Normals, neighbours: int = 30,
+                   smoothness_deg: float = 3.0, curvature: float = 1.0, min_size: int = 1,
+                   max_size: int | None = None) -> list[np.ndarray]:
+    """PCL's RegionGrowing: regions grow from seeds taken by ascending curvature.
+
+    A neighbour (one of the `neighbours` nearest) joins the region when its normal is within
+    `smoothness_deg` of the current point's (either sign); it goes on growing the region (becomes
+    a seed) when its curvature is below `curvature`. Regions outside [min_size, max_size] are
+    dropped, their points left unsegmented. Largest first.
+    """
+    from scipy.spatial import cKDTree
+
+    count = len(points)
+    if count == 0:
+        return []
+    if neighbours < 1 or not smoothness_deg > 0:
+        raise InputError("region growing needs neighbours >= 1 and smoothness_deg > 0")
+    k = min(neighbours + 1, count)
+    nearest = cKDTree(points).query(points, k=k)[1][:, 1:].reshape(count, k - 1)
+    cosine = np.cos(np.radians(smoothness_deg))
+    label = np.full(count, -1)
+    regions = []
+    for seed in np.argsort(normals.curvature, kind="stable"):
+        if label[seed] >= 0:
+            continue
+        label[seed] = len(regions)
+        members, queue = [seed], [seed]
+        while queue:
+            current = queue.pop()
+            candidates = nearest[current]
+            candidates = candidates[label[candidates] < 0]
+            smooth = np.abs(normals.vectors[candidates] @ normals.vectors[current]) >= cosine
+            joined = candidates[smooth]
+            label[joined] = len(regions)
+            members.extend(joined.tolist())
+            queue.extend(joined[normals.curvature[joined] < curvature].tolist())
+        regions.append(np.array(members))
+    kept = [r for r in regions if len(r) >= min_size and (max_size is None or len(r) <= max_size)]
+    return sorted(kept, key=len, reverse=True)

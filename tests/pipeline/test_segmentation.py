@@ -7,6 +7,7 @@ from pipeline.segmentation import (
     estimate_normals,
     euclidean_clusters,
     is_background,
+    region_growing,
 )
 from shapes import InputError
 
@@ -73,3 +74,27 @@ def test_the_background_test_tells_a_table_from_a_box_and_a_ball():
     fraction, up = aligned_fraction(table)
     assert fraction > 0.95 and abs(up[2]) > 0.99
     assert is_background(table) and not is_background(ball) and not is_background(box)
+
+
+def test_region_growing_splits_a_fold_and_keeps_a_smooth_surface_whole():
+    floor = _plane(40, 1.0)
+    wall = _plane(40, 1.0)[:, [0, 2, 1]] + np.array([0, 0.5, 0.5])  # x-z plane at y = 0.5
+    fold = np.concatenate([floor, wall[wall[:, 2] > 0.01]])
+    normals = estimate_normals(fold, 0.06, viewpoint=(0, -2, 2))
+    regions = region_growing(fold, normals, neighbours=12, smoothness_deg=10, curvature=0.05,
+                             min_size=50)
+    assert len(regions) == 2 and sum(len(r) for r in regions) > 0.95 * len(fold)
+    on_floor = [np.mean(r < len(floor)) for r in regions]  # the floor's points come first
+    assert sorted(on_floor)[0] < 0.03 and sorted(on_floor)[1] > 0.97
+    ball = _sphere(3000)
+    ball_normals = estimate_normals(ball, 0.03, viewpoint=(0, 0, 0.1))
+    whole = region_growing(ball, ball_normals, neighbours=12, smoothness_deg=15, curvature=1.0)
+    assert len(whole[0]) == len(ball)
+
+
+def test_region_growing_drops_regions_outside_the_size_limits():
+    points = np.concatenate([_plane(10), _plane(10) + np.array([5.0, 0, 0])])
+    normals = estimate_normals(points, 0.3, viewpoint=(0, 0, 5))
+    assert [len(r) for r in region_growing(points, normals, neighbours=8)] == [100, 100]
+    assert region_growing(points, normals, neighbours=8, min_size=101) == []
+    assert region_growing(np.zeros((0, 3)), normals) == []
