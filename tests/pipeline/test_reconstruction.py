@@ -1,0 +1,47 @@
+import numpy as np
+import pytest
+
+from pipeline.reconstruction import fit_primitive, inertia_frame
+from shapes import CLASSES
+from shapes.dataset import DatasetSpec, RimSpec, render_shape
+from shapes.scanner import ScannerSpec
+
+CLEAN = DatasetSpec(rim=RimSpec(probability=0.0), views=(3, 3),
+                    scanner=ScannerSpec(noise=False, dropout=0.0, grazing_deg=90.0))
+
+
+def test_inertia_frame_of_a_box_of_points():
+    rng = np.random.default_rng(0)
+    local = rng.uniform(-0.5, 0.5, (5000, 3)) * [4.0, 2.0, 1.0]
+    angle = 0.3
+    rotation = np.array([[np.cos(angle), -np.sin(angle), 0], [np.sin(angle), np.cos(angle), 0],
+                         [0, 0, 1]])
+    points = local @ rotation.T + [1.0, 2.0, 3.0]
+    frame = inertia_frame(points)
+    assert np.allclose(frame.mass_centre, [1, 2, 3], atol=0.05)
+    assert abs(frame.axes[0] @ rotation[:, 0]) > 0.999  # major axis along the long side
+    assert np.allclose(frame.box_size, [4, 2, 1], atol=0.1)
+    assert np.isclose(np.linalg.det(frame.axes), 1)
+
+
+@pytest.mark.parametrize("kind", CLASSES)
+def test_fits_recover_generated_primitives(kind):
+    """Merged views of clean generated shapes: centre, size and axis close to the truth.
+
+    What no view saw (the side resting on the floor) is not constrained, so the size may err by
+    more than the rest.
+    """
+    errors = []
+    for seed in range(4):
+        sample = render_shape(kind, np.random.default_rng(seed), CLEAN)
+        truth = sample.primitive
+        fit = fit_primitive(kind, sample.points.astype(float))
+        scale = truth.dims.max()
+        axis = abs(fit.primitive.rotation[:, 2] @ truth.rotation[:, 2])
+        errors.append((np.linalg.norm(fit.primitive.translation - truth.translation) / scale,
+                       np.abs(np.sort(fit.primitive.dims) - np.sort(truth.dims)).max() / scale,
+                       fit.residual / scale, axis))
+    centre, size, residual, axis = np.median(errors, axis=0)
+    assert centre < 0.1 and size < 0.25 and residual < 0.02
+    if kind in ("cylinder", "cone"):
+        assert axis > np.cos(np.radians(10))
