@@ -1,0 +1,91 @@
+"""Grasping points on a fitted primitive, scored for a parallel-jaw gripper.
+
+Candidates follow the thesis (3.2.5): a box or cylinder is gripped across a pair of opposite faces
+of its axis-aligned box (the pair along "up" is dropped: the jaws would press on the support), a
+cone across its base, a sphere across a horizontal diameter. A pair scores by how antipodal it is
+(the angle between the grasp line and each contact normal against the friction cone, as in Nguyen
+1988 and Dex-Net), whether it fits the gripper's opening, and how far the grasp line passes from
+the centre of mass.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from shapes.primitives import Primitive
+
+
+@dataclass(frozen=True)
+class Gripper:
+    """Opening range (metres) and the contact friction coefficient."""
+
+    min_width: float = 0.005
+    max_width: float = 0.15
+    friction: float = 0.5
+
+
+@dataclass(frozen=True)
+class Grasp:
+    points: np.ndarray  # 2 x 3
+    normals: np.ndarray  # outward surface normals at the two contacts, 2 x 3
+    width: float
+    score: float
+
+
+def candidates(primitive: Primitive, up: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(contacts 2 x 3, outward normals 2 x 3) pairs for the primitive's class."""
+    up = np.asarray(up, float) / np.linalg.norm(up)
+    axes, half, centre = primitive.rotation.T, primitive.dims / 2, primitive.translation
+    pairs = []
+    if primitive.kind in ("cube", "cylinder"):
+        for i in range(3):
+            sides = np.outer([1, -1], axes[i])
+            pairs.append((centre + sides * half[i], sides))
+        if primitive.kind == "cylinder":
+            pairs = [pairs[2], *_diameters(centre, axes[2], half[0], up)]
+        vertical = max(range(len(pairs)), key=lambda k: abs(pairs[k][1][0] @ up))
+        if len(pairs) > 1:
+            pairs.pop(vertical)
+    elif primitive.kind == "cone":
+        base = centre - axes[2] * half[2]  # the apex is at +z in the local frame
+        pairs = _diameters(base, axes[2], half[0], up)
+    else:
+        pairs = _diameters(centre, up, half[0], up)
+    return pairs
+
+
+def score(points, normals, mass_centre, gripper: Gripper) -> float:
+    """1 for an antipodal pair through the centre of mass that the gripper can open to; less
+    as the contacts leave the friction cones or the line passes farther from the centre."""
+    line = points[1] - points[0]
+    width = float(np.linalg.norm(line))
+    if width == 0 or not gripper.min_width <= width <= gripper.max_width:
+        return 0.0
+    direction = line / width
+    cone = np.arctan(gripper.friction)
+    # Each jaw pushes along the grasp line; the contact holds while that force lies in the cone
+    # around the inward normal.
+    angles = [np.arccos(np.clip(-(normals[0] @ direction), -1, 1)),
+              np.arccos(np.clip(normals[1] @ direction, -1, 1))]
+    antipodal = float(np.prod([max(0.0, 1 - a / cone) for a in angles]))
+    offset = np.linalg.norm(np.cross(mass_centre - points[0], direction))
+    return antipodal * float(np.exp(-offset / max(width, 1e-9)))
+
+
+def best_grasp(primitive: Primitive, up, mass_centre, gripper: Gripper = Gripper()) -> Grasp | None:
+    """The best-scoring candidate pair, or None when no pair scores above 0."""
+    scored = [Grasp(p, n, float(np.linalg.norm(p[1] - p[0])), score(p, n, mass_centre, gripper))
+              for p, n in candidates(primitive, up)]
+    scored = [g for g in scored if g.score > 0]
+    return max(scored, key=lambda g: g.score) if scored else None
+
+
+def _diameters(centre, axis, radius, up):
+    """Two diameters of the circle (centre, axis, radius): the most horizontal and one across."""
+    axis = axis / np.linalg.norm(axis)
+    first = np.cross(axis, up)
+    if np.linalg.norm(first) < 1e-6:
+        first = np.cross(axis, [1.0, 0.0, 0.0] if abs(axis[0]) < 0.9 else [0.0, 1.0, 0.0])
+    first /= np.linalg.norm(first)
+    second = np.cross(axis, first)
+    return [(centre + np.outer([1, -1], d * radius), np.outer([1, -1], d)) for d in (first, second)]

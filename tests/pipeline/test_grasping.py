@@ -1,0 +1,50 @@
+import numpy as np
+
+from pipeline.grasping import Gripper, best_grasp, candidates, score
+from shapes.primitives import Primitive
+
+UP = np.array([0.0, 0.0, 1.0])
+
+
+def _box(dims, centre=(0, 0, 0)):
+    return Primitive("cube", np.array(dims, float), np.eye(3), np.array(centre, float))
+
+
+def test_a_box_is_never_gripped_along_up():
+    pairs = candidates(_box([0.2, 0.06, 0.1]), UP)
+    assert len(pairs) == 2
+    assert all(abs((p[1] - p[0]) @ UP) < 1e-9 for p, _ in pairs)
+
+
+def test_the_best_box_grasp_is_across_its_narrow_side_through_the_centre():
+    grasp = best_grasp(_box([0.2, 0.06, 0.1], (0, 0, 0.05)), UP, np.array([0, 0, 0.05]),
+                       Gripper(max_width=0.15))
+    assert np.isclose(grasp.width, 0.06)  # 0.2 does not fit the gripper
+    assert np.allclose(sorted(grasp.points[:, 1]), [-0.03, 0.03])
+    assert grasp.score == 1.0
+
+
+def test_a_standing_cylinder_is_gripped_across_a_diameter():
+    cylinder = Primitive("cylinder", np.array([0.08, 0.08, 0.2]), np.eye(3), np.zeros(3))
+    grasp = best_grasp(cylinder, UP, np.zeros(3))
+    assert np.isclose(grasp.width, 0.08) and abs((grasp.points[1] - grasp.points[0]) @ UP) < 1e-9
+
+
+def test_a_cone_is_gripped_on_its_base_and_a_sphere_on_a_diameter():
+    cone = Primitive("cone", np.array([0.1, 0.1, 0.2]), np.eye(3), np.array([0, 0, 0.1]))
+    grasp = best_grasp(cone, UP, np.array([0, 0, 0.05]))
+    assert np.allclose(grasp.points[:, 2], 0.0) and np.isclose(grasp.width, 0.1)
+    ball = Primitive("sphere", np.full(3, 0.12), np.eye(3), np.array([0, 0, 0.06]))
+    grasp = best_grasp(ball, UP, ball.translation)
+    assert np.isclose(grasp.width, 0.12) and np.allclose(grasp.points[:, 2], 0.06)
+
+
+def test_scores_fall_off_the_friction_cone_and_away_from_the_centre_of_mass():
+    points = np.array([[-0.05, 0, 0], [0.05, 0, 0]])
+    normals = np.array([[-1.0, 0, 0], [1.0, 0, 0]])
+    gripper = Gripper(friction=0.5)
+    assert score(points, normals, np.zeros(3), gripper) == 1.0
+    tilted = np.array([[-1.0, 1.0, 0], [1.0, 0, 0]]) / np.array([[np.sqrt(2)], [1]])
+    assert score(points, tilted, np.zeros(3), gripper) == 0.0  # 45 deg > atan(0.5)
+    assert 0 < score(points, normals, np.array([0, 0.05, 0]), gripper) < 1
+    assert score(points * 10, normals, np.zeros(3), gripper) == 0.0  # wider than the opening
