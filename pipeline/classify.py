@@ -1,0 +1,138 @@
+"""Classifying the objects of a scene: parts, the shared voxelizer, the confidence loop.
+
+An object is first classified whole. Below the confidence threshold (the thesis: 0.7) it is split
+into parts by region growing and each part is classified; a part still below the threshold is
+split again with the curvature threshold and the neighbour count reduced by 20 %, up to the
+iteration limit (3). What stays uncertain goes to recovery: class `unknown`, gripped by its
+bounding box. Points are rotated into the frame of the support plane ("up" = z) before they are
+voxelized, as the training grids are.
+"""
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from model.training import predict
+from pipeline.segmentation import Normals, estimate_normals, region_growing
+from shapes import CLASSES
+from shapes.voxelize import VoxelSpec, voxelize
+
+UNKNOWN = "unknown"
+
+
+@dataclass(frozen=True)
+class PartSpec:
+    """Region growing (PCL names) and the confidence loop."""
+
+    normal_radius: float = 0.01
+    neighbours: int = 30
+    smoothness_deg: float = 8.0
+    curvature: float = 0.05
+    min_part: int = 50
+    confidence: float = 0.7
+    iterations: int = 3
+    reduction: float = 0.2
+
+
+@dataclass
+class Part:
+    index: np.ndarray  # into the object's points
+    probabilities: np.ndarray
+    iteration: int
+
+    @property
+    def label(self) -> str:
+        return CLASSES[int(np.argmax(self.probabilities))]
+
+    @property
+    def confidence(self) -> float:
+        return float(np.max(self.probabilities))
+
+
+@dataclass
+class ObjectClass:
+    """The class of a whole object (or `unknown`), and the parts it was decided from."""
+
+    label: str
+    confidence: float
+    probabilities: np.ndarray
+    iterations: int
+    recovery: bool
+    parts: list[Part] = field(default_factory=list)
+
+
+class Classifier:
+    """A trained model with the voxelizer settings it was trained with."""
+
+    def __init__(self, checkpoint="default", batch_size: int = 32):
+        from model.checkpoint import load_classifier
+
+        self.model, self.record = load_classifier(checkpoint)
+        self.voxel = VoxelSpec(**{k: v for k, v in self.record["dataset"]["voxel"].items()})
+        self.batch_size = batch_size
+
+    def __call__(self, clouds: list[np.ndarray]) -> np.ndarray:
+        """Class probabilities of point clouds already in the "up" frame (N x classes)."""
+        grids = np.stack([voxelize(points, self.voxel) for points in clouds])
+        return predict(self.model, grids, self.batch_size)
+
+
+def up_frame(up: np.ndarray) -> np.ndarray:
+    """A rotation (rows: the new axes) taking `up` to +z."""
+    z = np.asarray(up, float) / np.linalg.norm(up)
+    helper = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    x = np.cross(helper, z)
+    x /= np.linalg.norm(x)
+    return np.stack([x, np.cross(z, x), z])
+
+
+def classify_object(points: np.ndarray, up: np.ndarray, classifier, spec: PartSpec = PartSpec(),
+                    viewpoint=(0.0, 0.0, 0.0)) -> ObjectClass:
+    """Decide an object's class by the confidence loop (see the module's docstring)."""
+    local = points @ up_frame(up).T
+    whole = classifier([local])[0]
+    if whole.max() >= spec.confidence or len(points) < 2 * spec.min_part:
+        sure = bool(whole.max() >= spec.confidence)
+        return ObjectClass(CLASSES[int(np.argmax(whole))] if sure else UNKNOWN,
+                           float(whole.max()), whole, 1, not sure,
+                           [Part(np.arange(len(points)), whole, 1)])
+    normals = estimate_normals(points, spec.normal_radius, viewpoint,
+                               max_neighbours=spec.neighbours)
+    confident, pending, current = [], [np.arange(len(points))], spec
+    uncertain: list[Part] = []
+    for iteration in range(2, spec.iterations + 1):
+        split = [index[region] for index in pending
+                 for region in region_growing(points[index], _subset(normals, index),
+                                              current.neighbours, current.smoothness_deg,
+                                              current.curvature, current.min_part)]
+        if not split:
+            break
+        uncertain = []
+        for index, probabilities in zip(split, classifier([local[i] for i in split]),
+                                        strict=True):
+            part = Part(index, probabilities, iteration)
+            if part.confidence >= spec.confidence:
+                confident.append(part)
+            else:
+                uncertain.append(part)
+        pending = [part.index for part in uncertain]
+        if not pending:
+            break
+        current = replace(current, curvature=current.curvature * (1 - spec.reduction),
+                          neighbours=max(3, round(current.neighbours * (1 - spec.reduction))))
+    if not confident:
+        return ObjectClass(UNKNOWN, float(whole.max()), whole, spec.iterations, True, uncertain)
+    # The object takes the class that covers most of its confidently classified points.
+    sizes = np.array([len(part.index) for part in confident])
+    votes = np.bincount([int(np.argmax(p.probabilities)) for p in confident], weights=sizes,
+                        minlength=len(CLASSES))
+    label = CLASSES[int(np.argmax(votes))]
+    mine = np.array([part.label == label for part in confident])
+    confidence = float(np.average([p.confidence for p in confident], weights=sizes * mine))
+    probabilities = np.average([p.probabilities for p in confident], axis=0, weights=sizes)
+    return ObjectClass(label, confidence, probabilities, max(p.iteration for p in confident),
+                       False, confident + uncertain)
+
+
+def _subset(normals: Normals, index: np.ndarray) -> Normals:
+    return Normals(normals.vectors[index], normals.curvature[index])
