@@ -137,3 +137,60 @@ def region_growing(points: np.ndarray, normals: Normals, neighbours: int = 30,
         regions.append(np.array(members))
     kept = [r for r in regions if len(r) >= min_size and (max_size is None or len(r) <= max_size)]
     return sorted(kept, key=len, reverse=True)
+
+
+@dataclass(frozen=True)
+class SceneSpec:
+    """Scene segmentation parameters (metres; defaults for Kinect tabletop scenes at 0.6-2 m).
+
+    normal_radius, don_radius: the two DoN scales (PCL's r_s, r_l). don_max: points whose DoN is
+    at most this are "smooth" (creases, such as where an object meets the table, are not).
+    tolerance: Euclidean clustering distance. min_background: smallest support surface.
+    aligned, aligned_deg: the thesis' background test. margin: objects start this far above the
+    support plane. min_object, max_object: object sizes kept (points).
+    """
+
+    normal_radius: float = 0.01
+    don_radius: float = 0.04
+    don_max: float = 0.1
+    tolerance: float = 0.01
+    min_background: int = 100
+    aligned: float = 0.8
+    aligned_deg: float = 15.0
+    margin: float = 0.01
+    min_object: int = 200
+    max_object: int | None = None
+
+
+@dataclass(frozen=True)
+class SceneSegments:
+    normals: Normals  # at normal_radius, for every point
+    background: np.ndarray  # indices of the support surface
+    up: np.ndarray  # its normal, toward the sensor's side
+    objects: list[np.ndarray]  # indices, largest first
+
+
+def segment_scene(points: np.ndarray, spec: SceneSpec = SceneSpec(),
+                  viewpoint=(0.0, 0.0, 0.0)) -> SceneSegments:
+    """Difference of Normals, Euclidean clusters of the smooth points, the support surface as the
+    largest cluster that passes the background test, and objects as the clusters of what lies
+    above its plane.
+    """
+    normals = estimate_normals(points, spec.normal_radius, viewpoint, max_neighbours=40)
+    large = estimate_normals(points, spec.don_radius, viewpoint, max_neighbours=200)
+    smooth = np.flatnonzero(np.linalg.norm(normals.vectors - large.vectors, axis=1) / 2
+                            <= spec.don_max)
+    background, up = None, None
+    for cluster in euclidean_clusters(points[smooth], spec.tolerance, spec.min_background):
+        fraction, direction = aligned_fraction(normals.vectors[smooth[cluster]], spec.aligned_deg)
+        if fraction >= spec.aligned:
+            background, up = smooth[cluster], direction
+            break
+    if background is None:
+        raise InputError("no support surface: no smooth cluster has "
+                         f">= {spec.aligned:.0%} aligned normals")
+    height = points @ up - np.median(points[background] @ up)
+    above = np.flatnonzero(height > spec.margin)
+    objects = [above[c] for c in euclidean_clusters(points[above], spec.tolerance,
+                                                     spec.min_object, spec.max_object)]
+    return SceneSegments(normals, background, up, objects)

@@ -98,3 +98,41 @@ def test_region_growing_drops_regions_outside_the_size_limits():
     assert [len(r) for r in region_growing(points, normals, neighbours=8)] == [100, 100]
     assert region_growing(points, normals, neighbours=8, min_size=101) == []
     assert region_growing(np.zeros((0, 3)), normals) == []
+
+
+def _box_surface(low, high, spacing=0.004):
+    """The top and two side faces of an axis-aligned box, seen from -y and -x."""
+    (x0, y0, z0), (x1, y1, z1) = low, high
+
+    def u(a, b):
+        return np.arange(a, b + 1e-9, spacing)
+
+    top = np.array([(x, y, z1) for x in u(x0, x1) for y in u(y0, y1)])
+    front = np.array([(x, y0, z) for x in u(x0, x1) for z in u(z0, z1)])
+    side = np.array([(x0, y, z) for y in u(y0, y1) for z in u(z0, z1)])
+    return np.concatenate([top, front, side])
+
+
+def test_a_scene_splits_into_its_table_and_objects():
+    from pipeline.segmentation import SceneSpec, segment_scene
+
+    rng = np.random.default_rng(0)
+    table = _plane(150, 1.2) + rng.normal(0, 5e-4, (22500, 3))
+    ball = _sphere(3000, 0.06, (0.2, 0.1, 0.06))
+    ball = ball[ball[:, 2] > 0.005]
+    box = _box_surface((-0.3, -0.2, 0.0), (-0.2, -0.05, 0.12))
+    # Tilt the whole scene, as a camera frame would be: "up" must come from the data.
+    angle = np.radians(35)
+    cos, sin = np.cos(angle), np.sin(angle)
+    tilt = np.array([[1, 0, 0], [0, cos, -sin], [0, sin, cos]])
+    scene = np.concatenate([table, ball, box]) @ tilt.T
+    segments = segment_scene(scene, SceneSpec(min_object=100), viewpoint=tilt @ [0, -1, 1.5])
+    assert abs(segments.up @ (tilt @ [0, 0, 1])) > 0.99
+    assert len(segments.objects) == 2
+    for start, size in ((len(table), len(ball)), (len(table) + len(ball), len(box))):
+        expected = np.arange(start, start + size)
+        iou = max(len(np.intersect1d(o, expected)) / len(np.union1d(o, expected))
+                  for o in segments.objects)
+        assert iou > 0.85  # the lowest centimetre of an object goes with the table
+    assert np.isin(np.arange(len(table)), segments.background).mean() > 0.95
+    assert not any(np.isin(o, np.arange(len(table))).any() for o in segments.objects)
