@@ -1,0 +1,125 @@
+"""One scene through the whole chain: segmentation, classification, reconstruction, grasping.
+
+`process_scene` returns the scene's result (what `result.json` holds) and the arrays the figures
+are drawn from; `write_outputs` writes result.json, PLY files and a PNG preview.
+"""
+
+import json
+import time
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from pipeline.classify import UNKNOWN, PartSpec, classify_object
+from pipeline.grasping import Gripper, best_grasp
+from pipeline.io import Cloud, voxel_downsample, write_ply
+from pipeline.reconstruction import fit_primitive
+from pipeline.segmentation import SceneSpec, segment_scene
+from shapes.atomic import atomic_path
+
+
+@dataclass(frozen=True)
+class PipelineSpec:
+    voxel_size: float = 0.004
+    scene: SceneSpec = field(default_factory=SceneSpec)
+    parts: PartSpec = field(default_factory=PartSpec)
+    gripper: Gripper = field(default_factory=Gripper)
+
+
+def process_scene(cloud: Cloud, classifier, spec: PipelineSpec = PipelineSpec()) -> tuple[dict,
+                                                                                          dict]:
+    """The scene's result and, for the figures, {"points", "object_of" (per point, -1: none),
+    "background"}."""
+    timings, tick = {}, time.perf_counter()
+    down = voxel_downsample(cloud, spec.voxel_size)
+    timings["downsample"] = time.perf_counter() - tick
+    tick = time.perf_counter()
+    segments = segment_scene(down.points, spec.scene, cloud.viewpoint)
+    timings["segmentation"] = time.perf_counter() - tick
+    objects, object_of = [], np.full(len(down), -1)
+    times = {"classification": 0.0, "reconstruction": 0.0, "grasping": 0.0}
+    for number, index in enumerate(segments.objects):
+        object_of[index] = number
+        points = down.points[index]
+        tick = time.perf_counter()
+        decision = classify_object(points, segments.up, classifier, spec.parts, cloud.viewpoint)
+        times["classification"] += time.perf_counter() - tick
+        tick = time.perf_counter()
+        kind = "cube" if decision.label == UNKNOWN else decision.label
+        chosen = [p.index for p in decision.parts if p.label == kind and not decision.recovery]
+        fit = fit_primitive(kind, points[np.concatenate(chosen)] if chosen else points,
+                            refine=not decision.recovery)
+        times["reconstruction"] += time.perf_counter() - tick
+        tick = time.perf_counter()
+        grasp = best_grasp(fit.primitive, segments.up, points.mean(axis=0), spec.gripper)
+        times["grasping"] += time.perf_counter() - tick
+        objects.append({
+            "id": number, "n_points": len(index), "class": decision.label,
+            "confidence": decision.confidence,
+            "probabilities": np.asarray(decision.probabilities).tolist(),
+            "iterations": decision.iterations, "recovery": decision.recovery,
+            "parts": [{"n_points": len(p.index), "class": p.label, "confidence": p.confidence,
+                       "iteration": p.iteration} for p in decision.parts],
+            "primitive": {"kind": fit.primitive.kind, "dims": fit.primitive.dims.tolist(),
+                          "rotation": fit.primitive.rotation.tolist(),
+                          "centre": fit.primitive.translation.tolist(), "residual": fit.residual},
+            "grasp": None if grasp is None else {"points": grasp.points.tolist(),
+                                                 "width": grasp.width, "score": grasp.score},
+        })
+    timings |= times
+    result = {"source": cloud.source, "n_points": len(cloud), "n_downsampled": len(down),
+              "up": segments.up.tolist(), "background": {"n_points": len(segments.background)},
+              "objects": objects, "timings_s": {k: round(v, 4) for k, v in timings.items()},
+              "spec": asdict(spec)}
+    return result, {"points": down.points, "object_of": object_of,
+                    "background": segments.background}
+
+
+def write_outputs(folder, result: dict, arrays: dict) -> None:
+    """result.json, segments.ply (objects coloured, background grey), grasps.ply, preview.png."""
+    folder.mkdir(parents=True, exist_ok=True)
+    points, object_of = arrays["points"], arrays["object_of"]
+    palette = _palette(len(result["objects"]))
+    colours = np.full((len(points), 3), 0.8)
+    colours[object_of >= 0] = palette[object_of[object_of >= 0]]
+    write_ply(folder / "segments.ply", points, colours)
+    grasps = [o["grasp"]["points"] for o in result["objects"] if o["grasp"]]
+    if grasps:
+        write_ply(folder / "grasps.ply", np.concatenate(grasps))
+    _preview(folder / "preview.png", result, points, object_of, palette)
+    with atomic_path(folder / "result.json") as tmp:
+        tmp.write_text(json.dumps(result, indent=2))
+
+
+def _palette(count: int) -> np.ndarray:
+    import matplotlib
+
+    return np.array([matplotlib.colormaps["tab10"](i % 10)[:3] for i in range(max(count, 1))])
+
+
+def _preview(path, result, points, object_of, palette) -> None:
+    """The scene seen from above its support plane, objects coloured, grasps as lines."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from pipeline.classify import up_frame
+
+    rotation = up_frame(np.array(result["up"]))
+    flat = points @ rotation.T
+    figure, axes = plt.subplots(figsize=(7, 7))
+    axes.scatter(flat[object_of < 0, 0], flat[object_of < 0, 1], s=0.2, c="0.8")
+    for item in result["objects"]:
+        mine = flat[object_of == item["id"]]
+        axes.scatter(mine[:, 0], mine[:, 1], s=0.5, color=palette[item["id"]])
+        axes.annotate(f"{item['id']}: {item['class']} {item['confidence']:.2f}",
+                      mine[:, :2].mean(axis=0), fontsize=8)
+        if item["grasp"]:
+            ends = np.array(item["grasp"]["points"]) @ rotation.T
+            axes.plot(ends[:, 0], ends[:, 1], "k-o", markersize=3)
+    axes.set_aspect("equal")
+    axes.set_title(f"{result['source']}: {len(result['objects'])} objects")
+    with atomic_path(path) as tmp:
+        figure.savefig(tmp, dpi=100, format="png")
+    plt.close(figure)
