@@ -2,7 +2,8 @@
 
 Candidates follow the thesis (3.2.5): a box or cylinder is gripped across a pair of opposite faces
 of its axis-aligned box (the pair along "up" is dropped: the jaws would press on the support), a
-cone across its base, a sphere across a horizontal diameter. A pair scores by how antipodal it is
+cone across its base, a sphere across a horizontal diameter; no pair closes within 30 degrees of
+"up" while another is left. A pair scores by how antipodal it is
 (the angle between the grasp line and each contact normal against the friction cone, as in Nguyen
 1988 and Dex-Net), whether it fits the gripper's opening, and how far the grasp line passes from
 the centre of mass.
@@ -13,6 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from shapes.primitives import Primitive
+
+MAX_TILT_DEG = 30.0
 
 
 @dataclass(frozen=True)
@@ -43,15 +46,18 @@ def candidates(primitive: Primitive, up: np.ndarray) -> list[tuple[np.ndarray, n
             pairs.append((centre + sides * half[i], sides))
         if primitive.kind == "cylinder":
             pairs = [pairs[2], *_diameters(centre, axes[2], half[0], up)]
-        vertical = max(range(len(pairs)), key=lambda k: abs(pairs[k][1][0] @ up))
-        if len(pairs) > 1:
-            pairs.pop(vertical)
+        pairs.pop(max(range(len(pairs)), key=lambda k: abs(pairs[k][1][0] @ up)))
     elif primitive.kind == "cone":
         base = centre - axes[2] * half[2]  # the apex is at +z in the local frame
         pairs = _diameters(base, axes[2], half[0], up)
     else:
         pairs = _diameters(centre, up, half[0], up)
-    return pairs
+    # Jaws closing within MAX_TILT_DEG of "up" would press on the support: keep the others, or
+    # the least steep pair when none is left.
+    steepness = [abs(normals[0] @ up) for _, normals in pairs]
+    level = [pair for pair, s in zip(pairs, steepness, strict=True)
+             if s < np.cos(np.radians(MAX_TILT_DEG))]
+    return level or [pairs[int(np.argmin(steepness))]]
 
 
 def score(points, normals, mass_centre, gripper: Gripper) -> float:

@@ -75,19 +75,21 @@ def random_camera(rng: np.random.Generator, target: np.ndarray, spec: ScannerSpe
     return target + distance * direction
 
 
-def scan(meshes, camera, target, radius, rng, spec: ScannerSpec, margin: float = 0.0) -> View:
+def scan(meshes, camera, target, radius, rng, spec: ScannerSpec, margin: float = 0.0,
+         floor=None) -> View:
     """Cast rays from `camera` at a scene of `meshes` on a floor, aimed at `target`.
 
     `meshes` are (vertices, triangles) pairs. The rays cover the meshes' image plus `margin` metres
     around it; their pitch is the sensor's, coarsened so that no more than max_rays_across span the
-    sphere (target, radius). The floor (z = 0) has mesh id FLOOR_ID, the i-th mesh has id i + 1.
+    sphere (target, radius). The floor, a flat square at z = 0 unless `floor` gives a mesh, has
+    mesh id FLOOR_ID; the i-th mesh has id i + 1.
     """
     import open3d as o3d
 
     vertices = np.concatenate([v for v, _ in meshes])
     # One thread, so that results never depend on how work is spread over processes.
     scene = o3d.t.geometry.RaycastingScene(nthreads=1)
-    scene.add_triangles(*_floor(2 * (np.abs(vertices[:, :2]).max() + margin)))
+    scene.add_triangles(*(floor or _floor(2 * (np.abs(vertices[:, :2]).max() + margin))))
     for mesh_vertices, triangles in meshes:
         scene.add_triangles(mesh_vertices, triangles)
     directions, forward = _rays(camera, target, radius, vertices, margin, rng, spec)

@@ -1,0 +1,46 @@
+"""Seconds per scene for the whole pipeline chain (read, downsample, segment, classify, fit,
+grasp), on the real Kinect scenes beside the project (../shared/real/mosd/learn).
+
+    python -m benchmarks.pipeline_speed [--scenes 10] [--real ../shared/real]
+
+The last line is `scenes=N points_median=P seconds_median=S seconds_max=M`.
+"""
+
+import argparse
+import statistics
+import time
+from pathlib import Path
+
+from pipeline.classify import Classifier
+from pipeline.io import read_cloud
+from pipeline.scene import process_scene
+
+REAL = Path(__file__).resolve().parents[1].parent / "shared" / "real"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--scenes", type=int, default=10)
+    parser.add_argument("--real", type=Path, default=REAL)
+    args = parser.parse_args()
+    files = sorted((args.real / "mosd" / "learn").glob("*.pcd"))[:args.scenes]
+    if not files:
+        raise SystemExit(f"error: no scenes in {args.real}/mosd/learn")
+    classifier = Classifier("default")
+    process_scene(read_cloud(files[0]), classifier)  # compiles the classifier
+    seconds, points = [], []
+    for path in files:
+        started = time.perf_counter()
+        cloud = read_cloud(path)
+        result, _ = process_scene(cloud, classifier)
+        seconds.append(time.perf_counter() - started)
+        points.append(len(cloud))
+        print(f"{path.name}: {len(cloud)} finite points, {len(result['objects'])} objects, "
+              f"{seconds[-1]:.2f} s")
+    print(f"scenes={len(files)} points_median={statistics.median(points):.0f} "
+          f"seconds_median={statistics.median(seconds):.2f} seconds_max={max(seconds):.2f}")
+
+
+if __name__ == "__main__":
+    main()
