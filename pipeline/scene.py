@@ -29,14 +29,14 @@ class PipelineSpec:
 def process_scene(cloud: Cloud, classifier, spec: PipelineSpec = PipelineSpec()) -> tuple[dict,
                                                                                           dict]:
     """The scene's result and, for the figures, {"points", "object_of" (per point, -1: none),
-    "background"}."""
+    "background", "primitives"}."""
     timings, tick = {}, time.perf_counter()
     down = voxel_downsample(cloud, spec.voxel_size)
     timings["downsample"] = time.perf_counter() - tick
     tick = time.perf_counter()
     segments = segment_scene(down.points, spec.scene, cloud.viewpoint)
     timings["segmentation"] = time.perf_counter() - tick
-    objects, object_of = [], np.full(len(down), -1)
+    objects, object_of, primitives = [], np.full(len(down), -1), []
     times = {"classification": 0.0, "reconstruction": 0.0, "grasping": 0.0}
     for number, index in enumerate(segments.objects):
         object_of[index] = number
@@ -50,6 +50,7 @@ def process_scene(cloud: Cloud, classifier, spec: PipelineSpec = PipelineSpec())
         fit = fit_primitive(kind, points[np.concatenate(chosen)] if chosen else points,
                             refine=not decision.recovery)
         times["reconstruction"] += time.perf_counter() - tick
+        primitives.append(fit.primitive)
         tick = time.perf_counter()
         grasp = best_grasp(fit.primitive, segments.up, points.mean(axis=0), spec.gripper)
         times["grasping"] += time.perf_counter() - tick
@@ -72,23 +73,41 @@ def process_scene(cloud: Cloud, classifier, spec: PipelineSpec = PipelineSpec())
               "objects": objects, "timings_s": {k: round(v, 4) for k, v in timings.items()},
               "spec": asdict(spec)}
     return result, {"points": down.points, "object_of": object_of,
-                    "background": segments.background}
+                    "background": segments.background, "primitives": primitives}
 
 
 def write_outputs(folder, result: dict, arrays: dict) -> None:
-    """result.json, segments.ply (objects coloured, background grey), grasps.ply, preview.png."""
+    """result.json, segments.ply (objects coloured, background grey), primitives.ply (the fitted
+    shapes as meshes, coloured alike), grasps.ply, preview.png."""
     folder.mkdir(parents=True, exist_ok=True)
     points, object_of = arrays["points"], arrays["object_of"]
     palette = _palette(len(result["objects"]))
     colours = np.full((len(points), 3), 0.8)
     colours[object_of >= 0] = palette[object_of[object_of >= 0]]
     write_ply(folder / "segments.ply", points, colours)
+    if arrays["primitives"]:
+        _write_meshes(folder / "primitives.ply", arrays["primitives"], palette)
     grasps = [o["grasp"]["points"] for o in result["objects"] if o["grasp"]]
     if grasps:
         write_ply(folder / "grasps.ply", np.concatenate(grasps))
     _preview(folder / "preview.png", result, points, object_of, palette)
     with atomic_path(folder / "result.json") as tmp:
         tmp.write_text(json.dumps(result, indent=2))
+
+
+def _write_meshes(path, primitives, palette) -> None:
+    import open3d as o3d
+
+    mesh = o3d.geometry.TriangleMesh()
+    for number, primitive in enumerate(primitives):
+        vertices, triangles = primitive.mesh()
+        part = o3d.geometry.TriangleMesh(o3d.utility.Vector3dVector(vertices.astype(float)),
+                                         o3d.utility.Vector3iVector(triangles.astype(np.int32)))
+        part.paint_uniform_color(palette[number])
+        mesh += part
+    with atomic_path(path) as tmp:
+        if not o3d.io.write_triangle_mesh(str(tmp), mesh):
+            raise OSError(f"could not write {path}")
 
 
 def _palette(count: int) -> np.ndarray:

@@ -30,7 +30,7 @@ def test_a_folder_of_scenes_gives_a_result_per_scene(tmp_path):
         assert {"id", "n_points", "class", "confidence", "probabilities", "iterations",
                 "recovery", "parts", "primitive", "grasp"} <= set(item)
     assert {"up", "background", "timings_s"} <= set(good)
-    for name in ("segments.ply", "preview.png"):
+    for name in ("segments.ply", "primitives.ply", "grasps.ply", "preview.png"):
         assert (tmp_path / "run" / "table" / name).stat().st_size > 0
     for name, reason in (("broken", "no points could be read"), ("nan", "NaN or infinite")):
         bad = json.loads((tmp_path / "run" / name / "result.json").read_text())
