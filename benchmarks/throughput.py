@@ -17,13 +17,13 @@ from omegaconf import DictConfig, OmegaConf
 from model import build_model
 from model.training import make_optimizer, predict_step, train_step
 from shapes.dataset import DatasetSpec, generate
+from shapes.voxelize import VoxelSpec
 
 
 @hydra.main(version_base="1.3", config_path="../configs", config_name="throughput")
 def main(config: DictConfig) -> None:
     batch = int(config.batch)
-    spec = DatasetSpec(seed=0, splits={"train": batch},
-                       voxel=DatasetSpec().voxel.__class__(size=int(config.grid)))
+    spec = DatasetSpec(seed=0, splits={"train": batch}, voxel=VoxelSpec(size=int(config.grid)))
     split = generate(spec, workers=1)["train"]
     voxels, labels = jax.device_put(split.voxels), jax.device_put(split.labels)
     model = build_model(OmegaConf.to_container(config.model), grid=int(config.grid),

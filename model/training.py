@@ -5,17 +5,14 @@ validation every epoch, the best and the last state checkpointed; the test split
 best. `workdir` receives checkpoints/, tb/ (TensorBoard) and metrics.json.
 """
 
-import contextlib
 import hashlib
 import json
 import os
-import platform
 import shutil
 import sys
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from importlib import metadata
 from pathlib import Path
 
 import jax
@@ -29,7 +26,8 @@ from model import build_model
 from model import checkpoint as ckpt
 from shapes import CLASSES, InputError
 from shapes.atomic import atomic_path
-from shapes.dataset import SPLITS, DatasetSpec, load_split, write_dataset
+from shapes.dataset import DATA_PACKAGES, SPLITS, DatasetSpec, load_split, write_dataset
+from shapes.dataset import versions as dataset_versions
 
 DEFAULT_TARGET = 0.85
 OPTIMIZERS = ("adam", "adamw", "sgd")
@@ -148,12 +146,8 @@ def score(probabilities: np.ndarray, labels: np.ndarray) -> dict:
 
 
 def versions() -> dict:
-    names = ("jax", "jaxlib", "flax", "optax", "orbax-checkpoint", "numpy", "open3d-cpu")
-    found = {"python": platform.python_version()}
-    for name in names:
-        with contextlib.suppress(metadata.PackageNotFoundError):
-            found[name] = metadata.version(name)
-    return found
+    """Versions of Python and of the packages a training run depends on."""
+    return dataset_versions(("jax", "jaxlib", "flax", "optax", "orbax-checkpoint", *DATA_PACKAGES))
 
 
 @dataclass

@@ -315,10 +315,14 @@ def load_split(folder, split: str) -> tuple[np.ndarray, np.ndarray, tuple[str, .
     return voxels, labels, classes
 
 
-def versions() -> dict:
-    """Versions of Python and of the packages that shape the data (read without importing them)."""
+DATA_PACKAGES = ("numpy", "scipy", "open3d-cpu", "open3d")
+
+
+def versions(packages=DATA_PACKAGES) -> dict:
+    """Versions of Python and of the installed `packages` (read without importing them);
+    Open3D's CPU wheel is reported as open3d."""
     found = {"python": platform.python_version()}
-    for name in ("numpy", "scipy", "open3d-cpu", "open3d"):
+    for name in packages:
         with contextlib.suppress(metadata.PackageNotFoundError):
             found[name.removesuffix("-cpu")] = metadata.version(name)
     return found
