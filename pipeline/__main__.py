@@ -61,8 +61,8 @@ def main(config: DictConfig) -> None:
                 raise InputError(f"{len(cloud)} finite point: too few for a scene")
             result, arrays = process_scene(cloud, classifier, spec)
             write_outputs(folder, result, arrays)
-            print(f"{name}: " + ", ".join(f"{o['class']} ({o['confidence']:.2f})"
-                                          for o in result["objects"]) or f"{name}: no objects")
+            found = ", ".join(f"{o['class']} ({o['confidence']:.2f})" for o in result["objects"])
+            print(f"{name}: {found or 'no objects'}")
         except InputError as error:
             folder.mkdir(parents=True, exist_ok=True)
             with atomic_path(folder / "result.json") as tmp:
