@@ -19,6 +19,10 @@ scene:                # pipeline.segmentation.SceneSpec
   margin: 0.01        # objects start this far above the support plane
   min_object: 200
   max_object: null
+  split: true         # cut clusters at concave creases (touching, stacked objects)...
+  split_smoothness_deg: 10.0  # ...into smooth patches grown within this angle...
+  split_curvature: 0.05       # ...from seeds flatter than this...
+  concave_deg: 10.0           # ...joined unless concave beyond this angle
 parts:                # pipeline.classify.PartSpec: region growing and the confidence loop
   normal_radius: 0.01
   neighbours: 30

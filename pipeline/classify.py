@@ -13,7 +13,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from model.training import predict
-from pipeline.segmentation import Normals, estimate_normals, region_growing
+from pipeline.segmentation import estimate_normals, region_growing
 from shapes import CLASSES
 from shapes.voxelize import VoxelSpec, voxelize
 
@@ -102,7 +102,7 @@ def classify_object(points: np.ndarray, up: np.ndarray, classifier, spec: PartSp
     uncertain: list[Part] = []
     for iteration in range(2, spec.iterations + 1):
         split = [index[region] for index in pending
-                 for region in region_growing(points[index], _subset(normals, index),
+                 for region in region_growing(points[index], normals.subset(index),
                                               current.neighbours, current.smoothness_deg,
                                               current.curvature, current.min_part)]
         if not split:
@@ -132,7 +132,3 @@ def classify_object(points: np.ndarray, up: np.ndarray, classifier, spec: PartSp
     probabilities = np.average([p.probabilities for p in confident], axis=0, weights=sizes)
     return ObjectClass(label, confidence, probabilities, max(p.iteration for p in confident),
                        False, confident + uncertain)
-
-
-def _subset(normals: Normals, index: np.ndarray) -> Normals:
-    return Normals(normals.vectors[index], normals.curvature[index])

@@ -1,8 +1,9 @@
 """Scene segmentation building blocks on Open3D's KD-tree and NumPy (PCL's are not in Open3D).
 
 Normals with their surface variation (PCL's curvature), Difference of Normals, Euclidean cluster
-extraction and region growing with PCL's semantics, and the thesis' background test (a cluster
-whose normals are mostly aligned is the support surface).
+extraction and region growing with PCL's semantics, the thesis' background test (a cluster whose
+normals are mostly aligned is the support surface), and the split of touching objects at concave
+creases (after Stein et al.'s LCCP, 2014).
 """
 
 from dataclasses import dataclass
@@ -19,6 +20,9 @@ class Normals:
 
     vectors: np.ndarray
     curvature: np.ndarray
+
+    def subset(self, index) -> "Normals":
+        return Normals(self.vectors[index], self.curvature[index])
 
 
 def estimate_normals(points: np.ndarray, radius: float, viewpoint=(0.0, 0.0, 0.0),
@@ -147,7 +151,9 @@ class SceneSpec:
     at most this are "smooth" (creases, such as where an object meets the table, are not).
     tolerance: Euclidean clustering distance. min_background: smallest support surface.
     aligned, aligned_deg: the thesis' background test. margin: objects start this far above the
-    support plane. min_object, max_object: object sizes kept (points).
+    support plane. min_object, max_object: object sizes kept (points). split: cut each cluster
+    at its concave creases (`split_concave`: touching and stacked objects) with the smooth patches'
+    smoothness_deg and curvature, and concave_deg, its tolerance.
     """
 
     normal_radius: float = 0.01
@@ -160,6 +166,10 @@ class SceneSpec:
     margin: float = 0.01
     min_object: int = 200
     max_object: int | None = None
+    split: bool = True
+    split_smoothness_deg: float = 10.0
+    split_curvature: float = 0.05
+    concave_deg: float = 10.0
 
 
 @dataclass(frozen=True)
@@ -193,4 +203,72 @@ def segment_scene(points: np.ndarray, spec: SceneSpec = SceneSpec(),
     above = np.flatnonzero(height > spec.margin)
     objects = [above[c] for c in euclidean_clusters(points[above], spec.tolerance,
                                                      spec.min_object, spec.max_object)]
+    if spec.split:
+        objects = sorted((index[piece] for index in objects
+                          for piece in split_concave(points[index], normals.subset(index),
+                                                     spec.tolerance, spec.split_smoothness_deg,
+                                                     spec.split_curvature, spec.concave_deg,
+                                                     spec.min_object)), key=len, reverse=True)
     return SceneSegments(normals, background, up, objects)
+
+
+SPLIT_NEIGHBOURS = 20  # region growing's neighbours for the smooth patches of split_concave
+MIN_PATCH = 10  # smaller patches are left to the nearest piece
+
+
+def split_concave(points: np.ndarray, normals: Normals, tolerance: float,
+                  smoothness_deg: float = 10.0, curvature: float = 0.05,
+                  concave_deg: float = 10.0, min_size: int = 200) -> list[np.ndarray]:
+    """Cut one cluster into objects where its surface folds inward.
+
+    Smooth patches (region growing) are joined when most point pairs closer than `tolerance`
+    across their border are convex, (n_a - n_b) . (a - b) >= 0, or nearly parallel (within
+    `concave_deg`): two faces of one box meet convexly, a box on a box or two cans side by side
+    meet in a concave crease. Points left out of the patches go to the nearest patch, pieces under
+    `min_size` to the nearest larger piece. The whole cluster when nothing splits.
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    from scipy.spatial import cKDTree
+
+    patches = region_growing(points, normals, SPLIT_NEIGHBOURS, smoothness_deg, curvature,
+                             MIN_PATCH)
+    if len(patches) < 2:
+        return [np.arange(len(points))]
+    patch = np.full(len(points), -1)
+    for number, index in enumerate(patches):
+        patch[index] = number
+    patch = _to_nearest(points, patch, patch >= 0)  # creases join a patch beside them
+    a, b = cKDTree(points).query_pairs(tolerance, output_type="ndarray").T
+    border = patch[a] != patch[b]
+    a, b = a[border], b[border]
+    na, nb = normals.vectors[a], normals.vectors[b]
+    convex = np.einsum("ij,ij->i", na - nb, points[a] - points[b]) >= 0
+    parallel = np.einsum("ij,ij->i", na, nb) >= np.cos(np.radians(concave_deg))
+    count = len(patches)
+    pair = np.minimum(patch[a], patch[b]) * count + np.maximum(patch[a], patch[b])
+    total = np.bincount(pair, minlength=count * count)
+    joined = np.flatnonzero((total > 0) & (np.bincount(pair, weights=convex | parallel,
+                                                       minlength=count * count) >= total / 2))
+    graph = coo_matrix((np.ones(len(joined)), (joined // count, joined % count)),
+                       shape=(count, count))
+    piece_of_patch = connected_components(graph, directed=False)[1]
+    piece = piece_of_patch[patch]
+    sizes = np.bincount(piece)
+    large = sizes[piece] >= min_size
+    if not large.any():
+        return [np.arange(len(points))]
+    piece = _to_nearest(points, piece, large)
+    return [np.flatnonzero(piece == p) for p in np.unique(piece)]
+
+
+
+def _to_nearest(points: np.ndarray, label: np.ndarray, keep: np.ndarray) -> np.ndarray:
+    """`label` with the points outside `keep` given the label of their nearest kept point."""
+    from scipy.spatial import cKDTree
+
+    kept, rest = np.flatnonzero(keep), np.flatnonzero(~keep)
+    label = label.copy()
+    if len(rest):
+        label[rest] = label[kept[cKDTree(points[kept]).query(points[rest])[1]]]
+    return label

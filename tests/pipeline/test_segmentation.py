@@ -8,6 +8,7 @@ from pipeline.segmentation import (
     euclidean_clusters,
     is_background,
     region_growing,
+    split_concave,
 )
 from shapes import InputError
 
@@ -136,3 +137,36 @@ def test_a_scene_splits_into_its_table_and_objects():
         assert iou > 0.85  # the lowest centimetre of an object goes with the table
     assert np.isin(np.arange(len(table)), segments.background).mean() > 0.95
     assert not any(np.isin(o, np.arange(len(table))).any() for o in segments.objects)
+
+
+def _split(points):
+    normals = estimate_normals(points, 0.01, viewpoint=(-1, -1, 1))
+    return split_concave(points, normals, tolerance=0.01, min_size=100)
+
+
+def test_split_concave_separates_a_box_standing_on_a_box():
+    bottom = _box_surface((0, 0, 0), (0.2, 0.2, 0.1))
+    under_top = (bottom[:, 2] > 0.099) & np.all((bottom[:, :2] > 0.05) & (bottom[:, :2] < 0.15),
+                                                axis=1)
+    bottom = bottom[~under_top]
+    top = _box_surface((0.05, 0.05, 0.1), (0.15, 0.15, 0.2))
+    pieces = _split(np.concatenate([bottom, top]))
+    assert len(pieces) == 2
+    truth = [np.arange(len(bottom)), len(bottom) + np.arange(len(top))]
+    for expected in truth:
+        assert max(len(np.intersect1d(p, expected)) / len(np.union1d(p, expected))
+                   for p in pieces) > 0.9
+
+
+def test_split_concave_separates_boxes_side_by_side_and_keeps_convex_shapes_whole():
+    left = _box_surface((0, 0, 0), (0.1, 0.1, 0.15))
+    right = _box_surface((0.1, 0.03, 0), (0.2, 0.13, 0.1))  # set back: a concave corner between
+    right = right[right[:, 0] > 0.1]  # its -x face touches the left box
+    assert len(_split(np.concatenate([left, right]))) == 2
+    assert len(_split(left)) == 1
+    angle = np.linspace(np.pi / 2, 2 * np.pi, 120)  # a can's side and top, seen from (-1, -1, 1)
+    side = np.array([(0.04 * np.cos(a), 0.04 * np.sin(a), z) for a in angle
+                     for z in np.arange(0, 0.12, 0.004)])
+    disc = _sphere(800, 1, (0, 0, 0))[:, :2] * 0.04
+    can = np.concatenate([side, np.c_[disc, np.full(len(disc), 0.12)]])
+    assert len(_split(can)) == 1
