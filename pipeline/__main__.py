@@ -1,6 +1,6 @@
 """Hydra entry point: scanned scenes to classified objects and grasping points.
 
-    python -m pipeline input=PATH [checkpoint=default] [merge=true]
+    python -m pipeline input=PATH [checkpoint=default] [merge=true] [sensor=kinect|laser]
 
 PATH is a cloud file, a folder (each cloud file one scene) or a list `[a.pcd,b.pcd]`; with
 `merge=true` a list is several views of one scene. Each scene's result.json, PLY files and PNG
@@ -15,11 +15,9 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, ListConfig, OmegaConf
 
-from pipeline.classify import Classifier, PartSpec
-from pipeline.grasping import Gripper
+from pipeline.classify import Classifier
 from pipeline.io import SUFFIXES, merge, read_cloud
 from pipeline.scene import PipelineSpec, process_scene, write_outputs
-from pipeline.segmentation import SceneSpec
 from shapes import InputError
 from shapes.atomic import atomic_path
 
@@ -43,10 +41,9 @@ def main(config: DictConfig) -> None:
     if config.input is None:
         sys.exit("error: input=PATH is required (a cloud file, a folder or a list)")
     try:
-        spec = PipelineSpec(config.voxel_size, SceneSpec(**config.scene),
-                            PartSpec(**config.parts), Gripper(**config.gripper))
+        spec = PipelineSpec.from_config(config)
         classifier = Classifier(config.checkpoint)
-    except (InputError, TypeError) as error:
+    except InputError as error:
         sys.exit(f"error: {error}")
     run = Path(HydraConfig.get().runtime.output_dir)
     work = scenes(OmegaConf.to_object(config.input) if isinstance(config.input, ListConfig)

@@ -6,7 +6,7 @@ are drawn from; `write_outputs` writes result.json, PLY files and a PNG preview.
 
 import json
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 
 import numpy as np
 
@@ -15,6 +15,7 @@ from pipeline.grasping import Gripper, best_grasp
 from pipeline.io import Cloud, voxel_downsample, write_ply
 from pipeline.reconstruction import fit_primitive
 from pipeline.segmentation import SceneSpec, segment_scene
+from shapes import InputError
 from shapes.atomic import atomic_path
 
 
@@ -24,6 +25,19 @@ class PipelineSpec:
     scene: SceneSpec = field(default_factory=SceneSpec)
     parts: PartSpec = field(default_factory=PartSpec)
     gripper: Gripper = field(default_factory=Gripper)
+
+    @classmethod
+    def from_config(cls, config) -> "PipelineSpec":
+        """From a config with voxel_size, scene, parts and gripper (configs/pipeline.yaml)."""
+        groups = {"scene": SceneSpec, "parts": PartSpec, "gripper": Gripper}
+        values = {}
+        for name, kind in groups.items():
+            given = dict(config.get(name) or {})
+            unknown = set(given) - {f.name for f in fields(kind)}
+            if unknown:
+                raise InputError(f"unknown {name} parameter(s): {', '.join(sorted(unknown))}")
+            values[name] = kind(**given)
+        return cls(float(config.get("voxel_size", cls.voxel_size)), **values)
 
 
 def process_scene(cloud: Cloud, classifier, spec: PipelineSpec = PipelineSpec()) -> tuple[dict,

@@ -1,0 +1,12 @@
+# @package _global_
+# Depth camera (Kinect, Xtion) over a table at 0.6-2 m: 1-4 mm between points, 1-3 mm depth
+# noise, objects 5-30 cm. The mOSD scans in ../shared/real were tuned on.
+voxel_size: 0.004     # downsampling: about the point spacing at 1.5 m
+scene:
+  normal_radius: 0.01 # DoN's small scale, also the normals' radius: ~2.5 x voxel_size
+  don_radius: 0.04    # DoN's large scale: ~the smallest object's half size
+  tolerance: 0.01     # Euclidean clustering: bridges a missing pixel, not a gap between objects
+  margin: 0.01        # objects start this far above the support plane (its noise and bumps)
+  min_object: 200     # points: a 4 cm face at 4 mm
+parts:
+  normal_radius: 0.01
