@@ -3,10 +3,12 @@
 Candidates follow the thesis (3.2.5): a box or cylinder is gripped across a pair of opposite faces
 of its axis-aligned box (the pair along "up" is dropped: the jaws would press on the support), a
 cone across its base, a sphere across a horizontal diameter; no pair closes within 30 degrees of
-"up" while another is left. A pair scores by how antipodal it is
-(the angle between the grasp line and each contact normal against the friction cone, as in Nguyen
-1988 and Dex-Net), whether it fits the gripper's opening, and how far the grasp line passes from
-the centre of mass.
+"up" while another is left. Each pair slides over its faces (a box's) or along the axis (a
+cylinder's) until its line passes as near the centre of mass as the faces allow: an object of
+several parts is held through the centre of the whole, not of the part fitted. A pair scores by
+how antipodal it is (the angle between the grasp line and each contact normal against the
+friction cone, as in Nguyen 1988 and Dex-Net), whether it fits the gripper's opening, and how far
+the grasp line passes from the centre of mass.
 """
 
 from dataclasses import dataclass
@@ -35,17 +37,24 @@ class Grasp:
     score: float
 
 
-def candidates(primitive: Primitive, up: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
-    """(contacts 2 x 3, outward normals 2 x 3) pairs for the primitive's class."""
+def candidates(primitive: Primitive, up: np.ndarray,
+               mass_centre=None) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(contacts 2 x 3, outward normals 2 x 3) pairs for the primitive's class, slid toward
+    `mass_centre` (default: the primitive's centre)."""
     up = np.asarray(up, float) / np.linalg.norm(up)
     axes, half, centre = primitive.rotation.T, primitive.dims / 2, primitive.translation
+    # The mass centre in the primitive's frame, held within its extent.
+    toward = np.clip(primitive.to_local(np.asarray(
+        centre if mass_centre is None else mass_centre, float)[None])[0], -half, half)
     pairs = []
     if primitive.kind in ("cube", "cylinder"):
         for i in range(3):
             sides = np.outer([1, -1], axes[i])
-            pairs.append((centre + sides * half[i], sides))
+            across = sum(toward[j] * axes[j] for j in range(3) if j != i)
+            pairs.append((centre + across + sides * half[i], sides))
         if primitive.kind == "cylinder":
-            pairs = [pairs[2], *_diameters(centre, axes[2], half[0], up)]
+            level = centre + toward[2] * axes[2]
+            pairs = [pairs[2], *_diameters(level, axes[2], half[0], up)]
         pairs.pop(max(range(len(pairs)), key=lambda k: abs(pairs[k][1][0] @ up)))
     elif primitive.kind == "cone":
         base = centre - axes[2] * half[2]  # the apex is at +z in the local frame
@@ -81,7 +90,7 @@ def score(points, normals, mass_centre, gripper: Gripper) -> float:
 def best_grasp(primitive: Primitive, up, mass_centre, gripper: Gripper = Gripper()) -> Grasp | None:
     """The best-scoring candidate pair, or None when no pair scores above 0."""
     scored = [Grasp(p, n, float(np.linalg.norm(p[1] - p[0])), score(p, n, mass_centre, gripper))
-              for p, n in candidates(primitive, up)]
+              for p, n in candidates(primitive, up, mass_centre)]
     scored = [g for g in scored if g.score > 0]
     return max(scored, key=lambda g: g.score) if scored else None
 

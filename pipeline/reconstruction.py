@@ -114,3 +114,20 @@ def _refine(primitive: Primitive, points: np.ndarray) -> Primitive:
     result = least_squares(lambda p: unpack(p).surface_distance(points) / scale, start,
                            loss="soft_l1", f_scale=0.01, max_nfev=200)
     return unpack(result.x)
+
+
+def parameters(primitive: Primitive) -> dict:
+    """The primitive in its class's own terms (lists, metres; angles in degrees): a box's centre,
+    axes (rows) and size; a cylinder's centre, axis, radius and length; a cone's apex, axis (from
+    the apex to the base), height, base radius and half-angle; a sphere's centre and radius."""
+    axes, dims, centre = primitive.rotation.T, primitive.dims, primitive.translation
+    if primitive.kind == "cube":
+        return {"centre": centre.tolist(), "axes": axes.tolist(), "size": dims.tolist()}
+    if primitive.kind == "cylinder":
+        return {"centre": centre.tolist(), "axis": axes[2].tolist(), "radius": dims[0] / 2,
+                "length": dims[2]}
+    if primitive.kind == "cone":
+        return {"apex": (centre + axes[2] * dims[2] / 2).tolist(), "axis": (-axes[2]).tolist(),
+                "height": dims[2], "radius": dims[0] / 2,
+                "half_angle_deg": float(np.degrees(np.arctan2(dims[0] / 2, dims[2])))}
+    return {"centre": centre.tolist(), "radius": dims[0] / 2}

@@ -13,7 +13,7 @@ import numpy as np
 from pipeline.classify import UNKNOWN, PartSpec, classify_object
 from pipeline.grasping import Gripper, best_grasp
 from pipeline.io import Cloud, voxel_downsample, write_ply
-from pipeline.reconstruction import fit_primitive
+from pipeline.reconstruction import fit_primitive, parameters
 from pipeline.segmentation import SceneSpec, segment_scene
 from shapes import InputError
 from shapes.atomic import atomic_path
@@ -66,7 +66,9 @@ def process_scene(cloud: Cloud, classifier, spec: PipelineSpec = PipelineSpec())
         times["reconstruction"] += time.perf_counter() - tick
         primitives.append(fit.primitive)
         tick = time.perf_counter()
-        grasp = best_grasp(fit.primitive, segments.up, points.mean(axis=0), spec.gripper)
+        # Several parts: the grasp goes through the whole object's centre, not the fitted part's.
+        mass_centre = points.mean(axis=0) if len(decision.parts) > 1 else fit.primitive.translation
+        grasp = best_grasp(fit.primitive, segments.up, mass_centre, spec.gripper)
         times["grasping"] += time.perf_counter() - tick
         objects.append({
             "id": number, "n_points": len(index), "class": decision.label,
@@ -75,9 +77,10 @@ def process_scene(cloud: Cloud, classifier, spec: PipelineSpec = PipelineSpec())
             "iterations": decision.iterations, "recovery": decision.recovery,
             "parts": [{"n_points": len(p.index), "class": p.label, "confidence": p.confidence,
                        "iteration": p.iteration} for p in decision.parts],
-            "primitive": {"kind": fit.primitive.kind, "dims": fit.primitive.dims.tolist(),
+            "primitive": {"kind": fit.primitive.kind, **parameters(fit.primitive),
+                          "residual": fit.residual, "dims": fit.primitive.dims.tolist(),
                           "rotation": fit.primitive.rotation.tolist(),
-                          "centre": fit.primitive.translation.tolist(), "residual": fit.residual},
+                          "translation": fit.primitive.translation.tolist()},
             "grasp": None if grasp is None else {"points": grasp.points.tolist(),
                                                  "width": grasp.width, "score": grasp.score},
         })

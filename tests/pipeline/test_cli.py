@@ -29,6 +29,8 @@ def test_a_folder_of_scenes_gives_a_result_per_scene(tmp_path):
     for item in good["objects"]:
         assert {"id", "n_points", "class", "confidence", "probabilities", "iterations",
                 "recovery", "parts", "primitive", "grasp"} <= set(item)
+        named = {"cube": "size", "cylinder": "length", "cone": "half_angle_deg", "sphere": "radius"}
+        assert named[item["primitive"]["kind"]] in item["primitive"]
     assert {"up", "background", "timings_s"} <= set(good)
     for name in ("segments.ply", "primitives.ply", "grasps.ply", "preview.png"):
         assert (tmp_path / "run" / "table" / name).stat().st_size > 0

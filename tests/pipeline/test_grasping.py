@@ -48,3 +48,22 @@ def test_scores_fall_off_the_friction_cone_and_away_from_the_centre_of_mass():
     assert score(points, tilted, np.zeros(3), gripper) == 0.0  # 45 deg > atan(0.5)
     assert 0 < score(points, normals, np.array([0, 0.05, 0]), gripper) < 1
     assert score(points * 10, normals, np.zeros(3), gripper) == 0.0  # wider than the opening
+
+
+def test_the_grasp_of_a_part_passes_through_the_whole_objects_centre_of_mass():
+    # A mug-like object: the fitted body is the cylinder; its handle pulls the centre of mass out
+    # to +x and down; the jaws slide down the axis and close across the diameter in line with it.
+    body = Primitive("cylinder", np.array([0.08, 0.08, 0.1]), np.eye(3), np.array([0, 0, 0.05]))
+    whole_centre = np.array([0.01, 0.0, 0.03])
+    grasp = best_grasp(body, UP, whole_centre)
+    line = (grasp.points[1] - grasp.points[0]) / grasp.width
+    assert np.linalg.norm(np.cross(whole_centre - grasp.points[0], line)) < 1e-9
+    assert body.surface_distance(grasp.points).max() < 1e-9
+    box = _box([0.2, 0.06, 0.1], (0, 0, 0.05))
+    off_centre = np.array([0.07, 0.0, 0.02])
+    grasp = best_grasp(box, UP, off_centre)
+    assert np.allclose(grasp.points[:, [0, 2]], [[0.07, 0.02], [0.07, 0.02]])
+    assert box.surface_distance(grasp.points).max() < 1e-9
+    assert grasp.score == 1.0
+    beyond = best_grasp(box, UP, np.array([0.5, 0.0, 0.05]))  # outside: held at the box's end
+    assert np.allclose(beyond.points[:, 0], 0.1)

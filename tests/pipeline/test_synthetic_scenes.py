@@ -85,5 +85,5 @@ def test_pipeline_parameters_are_checked_by_name():
     from shapes import InputError
 
     assert _pipeline_spec().scene.normal_radius == 0.01  # the Kinect preset by default
-    with pytest.raises(InputError, match="unknown scene parameter.*radius_typo"):
+    with pytest.raises(InputError, match=r"unknown scene parameter.*radius_typo"):
         _pipeline_spec("+scene.radius_typo=1")
