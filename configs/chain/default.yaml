@@ -1,0 +1,30 @@
+# @package _global_
+# The scene pipeline's parameters (pipeline.scene.PipelineSpec), shared by pipeline.yaml and
+# evaluate.yaml. Lengths, in metres, come from the sensor preset (sensor/*.yaml), which overrides
+# the values here: sensor=kinect (tabletop depth camera, the default) or sensor=laser.
+defaults:
+  - _self_
+  - /sensor: kinect
+
+scene:                # pipeline.segmentation.SceneSpec (and sensor/*.yaml)
+  don_max: 0.1        # points at most this DoN are smooth (|DoN| lies in 0..1)
+  min_background: 100 # points: the smallest support surface
+  aligned: 0.8        # the thesis' background test: >= 80 % of normals aligned...
+  aligned_deg: 15.0   # ...within this angle
+  max_object: null    # points; null: no limit
+  split: true         # cut clusters at concave creases (touching, stacked objects)...
+  split_smoothness_deg: 10.0  # ...into smooth patches grown within this angle...
+  split_curvature: 0.05       # ...from seeds flatter than this...
+  concave_deg: 10.0           # ...joined unless concave beyond this angle
+parts:                # pipeline.classify.PartSpec: region growing and the confidence loop
+  neighbours: 30      # PCL's number of neighbours...
+  smoothness_deg: 8.0 # ...whose normals within this angle join a part...
+  curvature: 0.05     # ...and grow it further when flatter than this
+  min_part: 50        # points: smaller parts are left out
+  confidence: 0.7     # the thesis' threshold on the top probability
+  iterations: 3       # whole object, then up to 2 splits with...
+  reduction: 0.2      # ...curvature and neighbours reduced by 20 % each time; then `unknown`
+gripper:              # pipeline.grasping.Gripper
+  min_width: 0.005    # jaw opening range
+  max_width: 0.15
+  friction: 0.5       # contact friction coefficient: the friction cone's half-angle is atan(0.5)
