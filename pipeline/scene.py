@@ -40,12 +40,13 @@ class PipelineSpec:
         return cls(float(config.get("voxel_size", cls.voxel_size)), **values)
 
 
-def process_scene(cloud: Cloud, classifier, spec: PipelineSpec = PipelineSpec()) -> tuple[dict,
-                                                                                          dict]:
-    """The scene's result and, for the figures, {"points", "object_of" (per point, -1: none),
-    "background", "primitives"}."""
+def process_scene(cloud: Cloud, classifier, spec: PipelineSpec = PipelineSpec(),
+                  downsample: bool = True) -> tuple[dict, dict]:
+    """The scene's result and, for the figures, {"points", "object_of" (per point of the
+    downsampled cloud, -1: none), "background", "primitives"}. downsample=False: the cloud is
+    already downsampled."""
     timings, tick = {}, time.perf_counter()
-    down = voxel_downsample(cloud, spec.voxel_size)
+    down = voxel_downsample(cloud, spec.voxel_size) if downsample else cloud
     timings["downsample"] = time.perf_counter() - tick
     tick = time.perf_counter()
     segments = segment_scene(down.points, spec.scene, cloud.viewpoint)

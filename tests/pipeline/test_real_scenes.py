@@ -1,55 +1,48 @@
 """The chain on real Kinect scans beside the project (../shared/real); skipped without them."""
 
-import csv
-
 import numpy as np
 import pytest
 
 from pipeline.classify import Classifier, up_frame
+from pipeline.evaluation import match, object_points, read_manifest
 from pipeline.io import read_cloud, voxel_downsample
 from pipeline.segmentation import segment_scene
+from shapes import CLASSES
 from tests.helpers import REPO
 
 REAL = REPO.parent / "shared" / "real"
 pytestmark = pytest.mark.skipif(not (REAL / "manifest.csv").is_file(),
                                 reason=f"the real scans are not beside the project ({REAL})")
-SCENES = [f"mosd/learn/learn{i}.pcd" for i in (0, 3, 6, 9, 12, 33, 36)]
+# Boxes, stacked boxes (a box on a box), occluded objects, cans side by side.
+SCENES = [f"learn{i}.pcd" for i in (0, 6, 12, 18, 22, 26, 33, 36, 39)]
 
 
 @pytest.fixture(scope="module")
 def labelled():
-    with open(REAL / "manifest.csv") as manifest:
-        rows = list(csv.DictReader(manifest))
+    objects, problems = read_manifest(REAL / "manifest.csv")
+    assert problems == []
     out = []
     for scene in SCENES:
-        cloud = voxel_downsample(read_cloud(REAL / scene), 0.004)
-        objects = []
-        for row in rows:
-            if row["cloud"] == scene and row["labels"] != "all":
-                low, high = map(int, row["labels"].split("-"))
-                label = cloud.fields["label"]
-                objects.append((row["class"], np.flatnonzero((label >= low) & (label <= high))))
-        out.append((cloud, segment_scene(cloud.points), objects))
+        cloud = voxel_downsample(read_cloud(REAL / "mosd" / "learn" / scene), 0.004)
+        truths = [(o.kind, object_points(cloud, o.labels)) for o in objects
+                  if o.cloud.name == scene]
+        out.append((cloud, segment_scene(cloud.points, viewpoint=cloud.viewpoint), truths))
     return out
 
 
-def test_segmentation_finds_the_labelled_objects(labelled):
-    found = []
-    for _, segments, objects in labelled:
-        for _, truth in objects:
-            iou = max((len(np.intersect1d(o, truth)) / len(np.union1d(o, truth))
-                       for o in segments.objects), default=0)
-            found.append(iou >= 0.5)
-    assert np.mean(found) >= 0.8
+def test_segmentation_finds_the_labelled_objects_even_when_they_touch(labelled):
+    found = [match(segments.objects, [t for _, t in truths]).found_of >= 0
+             for _, segments, truths in labelled]
+    assert np.mean(np.concatenate(found)) >= 0.85
 
 
 def test_the_shipped_classifier_names_real_objects(labelled):
     classifier = Classifier("default")
     right = []
-    for cloud, segments, objects in labelled:
+    for cloud, segments, truths in labelled:
         rotation = up_frame(segments.up)
-        for kind, truth in objects:
+        for kind, truth in truths:
             if kind != "other":
                 probabilities = classifier([cloud.points[truth] @ rotation.T])[0]
-                right.append(["cube", "cylinder", "cone", "sphere"][probabilities.argmax()] == kind)
+                right.append(CLASSES[probabilities.argmax()] == kind)
     assert np.mean(right) >= 0.85

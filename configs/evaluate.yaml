@@ -1,0 +1,26 @@
+# python evaluate.py: a trained classifier and the scene pipeline against labelled data.
+# With neither test= nor real=, the checkpoint is scored on a freshly generated test split of its
+# own recipe and on generated scenes, so it runs on a fresh machine.
+defaults:
+  - _self_
+  - chain: default    # the pipeline's parameters (and sensor=kinect|laser)
+  - override hydra/job_logging: disabled
+
+checkpoint: default   # the shipped model, or a training run's folder
+test: null            # synthetic split(s): DIR/test.npz, or a list
+real: null            # manifest(s) in ../shared/real/README.md's format, or a list
+synthetic:            # what is generated when neither test nor real is given
+  test_size: 400      # shapes of the recipe's test split
+  scenes: 5           # shapes.scenes scenes (3 objects each)
+  seed: 0
+calibrate: true       # fit a temperature on the recipe's validation split, apply it everywhere
+calibration_size: 800
+camera_pitch_deg: 45.0  # "up" for a cloud without a support plane (a cut-out object): the
+                        # camera's -y, tilted by how far a tabletop robot's camera looks down
+wrong_examples: 6     # misclassified objects drawn in the report
+
+hydra:
+  run:
+    dir: outputs/evaluate/${now:%Y-%m-%d_%H-%M-%S}
+  job:
+    chdir: false

@@ -1,0 +1,108 @@
+"""Manifests, matching and metrics on hand-made cases with known answers."""
+
+import numpy as np
+import pytest
+
+from pipeline.evaluation import (
+    calibration,
+    camera_up,
+    confusion,
+    fit_temperature,
+    match,
+    object_points,
+    parse_labels,
+    per_class,
+    read_manifest,
+)
+from pipeline.io import Cloud
+from shapes import InputError
+
+
+def test_labels_are_all_or_an_inclusive_range():
+    assert parse_labels("all") is None
+    assert parse_labels("20-29") == (20, 29)
+    for bad in ("", "20", "29-20", "a-b", "-5-3"):
+        with pytest.raises(InputError, match="labels must be"):
+            parse_labels(bad)
+
+
+def test_a_manifest_keeps_good_rows_and_names_each_bad_one(tmp_path):
+    manifest = tmp_path / "manifest.csv"
+    manifest.write_text("cloud,labels,class,note\n"
+                        "a.pcd,20-29,cube,boxes\n"
+                        "b.pcd,all,other,bowl\n"
+                        "c.pcd,9-1,cube,\n"
+                        "d.pcd,all,pyramid,\n"
+                        ",all,cube,\n")
+    objects, problems = read_manifest(manifest)
+    assert [(o.cloud.name, o.labels, o.kind) for o in objects] == [
+        ("a.pcd", (20, 29), "cube"), ("b.pcd", None, "other")]
+    assert objects[0].cloud == tmp_path / "a.pcd" and objects[1].labels_text == "all"
+    assert len(problems) == 3
+    assert "manifest.csv:4" in problems[0] and "LO <= HI" in problems[0]
+    assert "unknown class 'pyramid'" in problems[1] and "empty cloud" in problems[2]
+    (tmp_path / "wrong.csv").write_text("file,class\nx.pcd,cube\n")
+    with pytest.raises(InputError, match="no column cloud, labels"):
+        read_manifest(tmp_path / "wrong.csv")
+    with pytest.raises(InputError, match="does not exist"):
+        read_manifest(tmp_path / "missing.csv")
+
+
+def test_object_points_cut_by_label_range():
+    cloud = Cloud(np.zeros((6, 3)), {"label": np.array([1, 20, 25, 29, 30, 0])}, source="s.pcd")
+    assert object_points(cloud, (20, 29)).tolist() == [1, 2, 3]
+    assert object_points(cloud, None).tolist() == list(range(6))
+    with pytest.raises(InputError, match="no point has a label in 40-49"):
+        object_points(cloud, (40, 49))
+    with pytest.raises(InputError, match="no per-point 'label' field"):
+        object_points(Cloud(np.zeros((2, 3)), source="x.pcd"), (1, 2))
+
+
+def test_matching_counts_found_over_and_under_segmented_objects():
+    truth = [np.arange(0, 100), np.arange(100, 200), np.arange(200, 300), np.arange(300, 400)]
+    found = [np.arange(0, 90),                 # object 0, IoU 0.9
+             np.arange(100, 300),              # objects 1 and 2 merged: IoU 0.5 with each
+             np.arange(300, 333), np.arange(333, 366), np.arange(366, 400)]  # 3 in 3 pieces
+    result = match(found, truth)
+    assert result.found_of.tolist() == [0, 1, -1, -1]  # the merge counts for one of its two
+    assert np.allclose(result.iou, [0.9, 0.5, 0.5, 0.34])
+    assert result.recall == 0.5
+    assert result.under == 1 and result.over == 1
+    empty = match([], truth)
+    assert empty.found_of.tolist() == [-1] * 4 and empty.recall == 0
+
+
+def test_confusion_and_per_class_figures():
+    true = ["cube", "cube", "cylinder", "sphere", "cone", "other"]
+    predicted = ["cube", "cylinder", "cylinder", "sphere", "unknown", "cube"]
+    matrix = confusion(true, predicted)
+    assert matrix.tolist() == [[1, 1, 0, 0], [0, 1, 0, 0], [0, 0, 0, 0], [0, 0, 0, 1]]
+    figures = per_class(matrix)
+    assert figures["cube"] == {"precision": 1.0, "recall": 0.5, "f1": pytest.approx(2 / 3),
+                               "n": 2}
+    assert figures["cylinder"]["precision"] == 0.5 and figures["cylinder"]["recall"] == 1.0
+    assert figures["cone"]["n"] == 0 and np.isnan(figures["cone"]["recall"])
+
+
+def test_calibration_error_of_known_bins():
+    # Two bins: confidence 0.95 right half the time, 0.65 always right.
+    probabilities = np.array([[0.95, 0.05]] * 4 + [[0.35, 0.65]] * 4)
+    labels = np.array([0, 0, 1, 1, 1, 1, 1, 1])
+    result = calibration(probabilities, labels)
+    assert result["ece"] == pytest.approx(0.5 * 0.45 + 0.5 * 0.35)
+    assert [(b["low"], b["n"], b["accuracy"]) for b in result["bins"]] == [(0.6, 4, 1.0),
+                                                                           (0.9, 4, 0.5)]
+
+
+def test_temperature_softens_overconfident_logits():
+    rng = np.random.default_rng(0)
+    logits = rng.normal(0, 2, (4000, 4))
+    chances = np.exp(logits) / np.exp(logits).sum(axis=1, keepdims=True)
+    labels = np.array([rng.choice(4, p=p) for p in chances])  # calibrated at T = 1
+    assert fit_temperature(logits, labels) == pytest.approx(1, rel=0.1)
+    assert fit_temperature(3 * logits, labels) == pytest.approx(3, rel=0.1)
+
+
+def test_camera_up_follows_the_optical_frame():
+    assert np.allclose(camera_up(0), [0, -1, 0])
+    assert np.allclose(camera_up(90), [0, 0, -1], atol=1e-12)
