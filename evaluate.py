@@ -3,9 +3,11 @@
     python evaluate.py                                   # shipped model, generated data
     python evaluate.py real=../shared/real/manifest.csv  # real objects and scenes
     python evaluate.py test=data/thesis/test.npz checkpoint=outputs/train/RUN
+    python evaluate.py sweep=multirun/train/DATE [real=MANIFEST]   # compare a sweep's runs
 
 Writes metrics.json, objects.csv, scenes.csv, confusion.csv/.md, confidences.md, report.md and
-its figures into the run folder (configs/evaluate.yaml).
+its figures into the run folder (configs/evaluate.yaml); for a sweep, comparison.csv/.md, one
+figure per swept key and report.md.
 """
 
 import json
@@ -20,6 +22,7 @@ from omegaconf import DictConfig, ListConfig
 from model.training import versions
 from pipeline import report
 from pipeline.classify import Classifier, up_frame
+from pipeline.comparison import grouped, plot_grouped, sweep_runs, varying_keys
 from pipeline.evaluation import (
     OTHER,
     SceneCache,
@@ -228,10 +231,51 @@ def evaluate(config: DictConfig, run: Path) -> dict:
     return metrics
 
 
+def compare(config: DictConfig, run: Path) -> list[dict]:
+    """A sweep's runs side by side; with real=, each finished run's accuracy on the real
+    objects (oracle segmentation)."""
+    rows = sweep_runs(config.sweep)
+    spec = PipelineSpec.from_config(config)
+    manifests = _paths(config.real)
+    objects = [o for m in manifests for o in read_manifest(m)[0]]
+    cache = SceneCache(spec, config.camera_pitch_deg)
+    for row in rows:
+        if objects and row["status"] == "ok":
+            classifier = Classifier(Path(config.sweep) / row["run"])
+            found, _ = classify_objects(objects, classifier, cache, _progress("object"))
+            four = [r for r in found if r["true"] != OTHER]
+            row["real_accuracy"] = float(np.mean([r["pred"] == r["true"] for r in four]))
+    keys = varying_keys(rows)
+    columns = ["run", "status", *keys, "val_accuracy", "test_accuracy", "time_to_target_s",
+               "train_samples_per_s", "wall_s", *(["real_accuracy"] if objects else [])]
+    report.write_csv(run / "comparison.csv", rows, columns)
+    table = report.markdown_table(columns, [[r.get(c, "") for c in columns] for r in rows])
+    report.write_text(run / "comparison.md", table)
+    lines = [f"# Sweep {config.sweep}\n", f"{len(rows)} runs, "
+             f"{sum(r['status'] == 'ok' for r in rows)} finished.\n", table]
+    for key in (k for k in keys if k != "seed"):
+        if grouped(rows, key):
+            plot_grouped(run / f"by_{key}.png", rows, key)
+            lines.append(f"![test accuracy by {key}](by_{key}.png)\n")
+    for row in rows:
+        if row.get("confusion"):
+            lines += [f"## Run {row['run']}: {row['overrides']}\n",
+                      report.confusion_markdown(row["confusion"])]
+    report.write_text(run / "report.md", "\n".join(lines))
+    return rows
+
+
 @hydra.main(version_base="1.3", config_path="configs", config_name="evaluate")
 def main(config: DictConfig) -> None:
     run = Path(HydraConfig.get().runtime.output_dir)
     try:
+        if config.sweep:
+            rows = compare(config, run)
+            for row in rows:
+                print(f"run {row['run']}: {row['overrides']}: {row['status']} "
+                      f"test accuracy {row.get('test_accuracy')}")
+            print(f"comparison: {run / 'comparison.md'}")
+            return
         metrics = evaluate(config, run)
     except InputError as error:
         sys.exit(f"error: {error}")

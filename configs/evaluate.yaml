@@ -9,6 +9,7 @@ defaults:
 checkpoint: default   # the shipped model, or a training run's folder
 test: null            # synthetic split(s): DIR/test.npz, or a list
 real: null            # manifest(s) in ../shared/real/README.md's format, or a list
+sweep: null           # a training sweep's folder (multirun/train/...): compare its runs
 synthetic:            # what is generated when neither test nor real is given
   test_size: 400      # shapes of the recipe's test split
   scenes: 5           # shapes.scenes scenes (3 objects each)

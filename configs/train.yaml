@@ -5,6 +5,7 @@ defaults:
   - model: thesis
   - optim: adam
   - experiment: null
+  - study: null          # with -m: a named sweep (configs/study/)
 
 seed: 0
 conv: auto            # 3D layers: auto (fast kernels on the CPU, XLA's elsewhere) | fast | folded | native

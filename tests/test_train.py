@@ -22,16 +22,6 @@ def test_a_smoke_run_prints_its_results(tmp_path):
     assert (tmp_path / "run" / ".hydra" / "config.yaml").is_file()
 
 
-def test_a_sweep_gives_each_run_its_folder(tmp_path):
-    result = _train(tmp_path, "model=thesis,multiview", "seed=0,1",
-                    f"hydra.sweep.dir={tmp_path}/sweep", flags=["-m"])
-    assert result.returncode == 0, result.stderr
-    runs = sorted((tmp_path / "sweep").glob("*/metrics.json"))
-    assert len(runs) == 4
-    for run in runs:
-        assert (run.parent / "tb").is_dir() and (run.parent / "checkpoints" / "best").is_dir()
-
-
 def test_training_is_data_parallel_over_local_devices(tmp_path):
     env = os.environ | {"XLA_FLAGS": "--xla_force_host_platform_device_count=2"}
     result = _train(tmp_path, f"hydra.run.dir={tmp_path}/run", env=env)

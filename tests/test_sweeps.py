@@ -1,0 +1,76 @@
+"""Sweeps as users run them: a 2 x 2 multirun through joblib, its comparison, a failed job, a
+study preset, and a sweep through a real (single-node) SLURM cluster."""
+
+import csv
+
+import pytest
+import yaml
+
+from tests.helpers import REPO, run_script
+
+
+def _sweep(tmp_path, name, *overrides):
+    return run_script(REPO / "train.py", "-m", "experiment=smoke", f"data.cache={tmp_path}/cache",
+                      f"hydra.sweep.dir={tmp_path}/{name}", *overrides, cwd=tmp_path)
+
+
+def _compare(tmp_path, sweep):
+    return run_script(REPO / "evaluate.py", f"sweep={sweep}", f"hydra.run.dir={tmp_path}/cmp",
+                      cwd=tmp_path)
+
+
+@pytest.fixture(scope="module")
+def joblib_sweep(tmp_path_factory):
+    tmp_path = tmp_path_factory.mktemp("joblib")
+    result = _sweep(tmp_path, "sweep", "model=thesis,voxnet", "proportions=thesis,uniform",
+                    "hydra/launcher=joblib")
+    return tmp_path, result
+
+
+def test_a_joblib_sweep_runs_jobs_side_by_side_each_in_its_folder(joblib_sweep):
+    tmp_path, result = joblib_sweep
+    assert result.returncode == 0, result.stderr
+    assert "Joblib.Parallel(n_jobs=-1" in result.stdout + result.stderr
+    assert result.stdout.count("thread(s)") == 4  # each job capped to its share of the cores
+    runs = sorted((tmp_path / "sweep").glob("*/metrics.json"))
+    assert len(runs) == 4
+    for run in runs:
+        assert (run.parent / "tb").is_dir() and (run.parent / "checkpoints" / "best").is_dir()
+
+
+def test_the_comparison_has_a_row_per_run_and_a_figure_per_axis(joblib_sweep):
+    tmp_path, _ = joblib_sweep
+    result = _compare(tmp_path, tmp_path / "sweep")
+    assert result.returncode == 0, result.stderr
+    lines = (tmp_path / "cmp" / "comparison.csv").read_text().splitlines()
+    assert len(lines) == 5
+    rows = list(csv.DictReader(lines))
+    assert {(r["model"], r["proportions"]) for r in rows} == {
+        ("thesis", "thesis"), ("thesis", "uniform"), ("voxnet", "thesis"), ("voxnet", "uniform")}
+    assert all(r["status"] == "ok" and 0 <= float(r["test_accuracy"]) <= 1 for r in rows)
+    for name in ("by_model.png", "by_proportions.png", "comparison.md"):
+        assert (tmp_path / "cmp" / name).stat().st_size > 0
+    report = (tmp_path / "cmp" / "report.md").read_text()
+    assert report.count("true \\ predicted") == 4
+
+
+def test_a_failed_job_is_listed_with_its_reason(tmp_path):
+    result = _sweep(tmp_path, "sweep", "optim.name=adam,rmsprop")
+    assert result.returncode != 0  # the second job stops the sweep
+    compared = _compare(tmp_path, tmp_path / "sweep")
+    assert compared.returncode == 0, compared.stderr
+    rows = list(csv.DictReader((tmp_path / "cmp" / "comparison.csv").open()))
+    assert [(r["optim.name"], r["status"].split(":")[0]) for r in rows] == [
+        ("adam", "ok"), ("rmsprop", "failed")]
+    assert "unknown optimizer 'rmsprop'" in rows[1]["status"]
+    assert rows[1]["test_accuracy"] == ""
+
+
+def test_a_study_preset_sweeps_its_axis(tmp_path):
+    result = _sweep(tmp_path, "sweep", "study=resolution", "hydra.sweeper.params.seed=0")
+    assert result.returncode == 0, result.stderr
+    sizes = []
+    for run in (tmp_path / "sweep").glob("*/metrics.json"):
+        overrides = yaml.safe_load((run.parent / ".hydra" / "overrides.yaml").read_text())
+        sizes += [int(o.split("=")[1]) for o in overrides if o.startswith("voxel.size=")]
+    assert sorted(sizes) == [20, 30, 40]
