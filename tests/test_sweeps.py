@@ -74,3 +74,29 @@ def test_a_study_preset_sweeps_its_axis(tmp_path):
         overrides = yaml.safe_load((run.parent / ".hydra" / "overrides.yaml").read_text())
         sizes += [int(o.split("=")[1]) for o in overrides if o.startswith("voxel.size=")]
     assert sorted(sizes) == [20, 30, 40]
+
+
+@pytest.fixture(scope="module")
+def slurm(tmp_path_factory):
+    from tests.slurm_cluster import Cluster, Unavailable
+
+    try:
+        cluster = Cluster(tmp_path_factory.mktemp("slurm"))
+    except Unavailable as reason:
+        pytest.skip(f"no SLURM cluster: {reason}")
+    yield cluster
+    cluster.stop()
+
+
+def test_a_sweep_runs_on_a_slurm_cluster_unchanged(slurm, tmp_path):
+    result = run_script(REPO / "train.py", "-m", "hydra/launcher=slurm", "experiment=smoke",
+                        "seed=0,1", "hydra.launcher.cpus_per_task=1", "hydra.launcher.mem_gb=2",
+                        f"data.cache={tmp_path}/cache", f"hydra.sweep.dir={tmp_path}/sweep",
+                        cwd=tmp_path, env=slurm.env)
+    assert result.returncode == 0, result.stderr
+    assert "Submitit 'slurm' sweep output dir" in result.stdout + result.stderr
+    assert len(list((tmp_path / "sweep").glob("*/metrics.json"))) == 2
+    (script,) = (tmp_path / "sweep" / ".submitit").glob("*/*_submission.sh")
+    assert "#SBATCH --array=0-1" in script.read_text()
+    results = list((tmp_path / "sweep" / ".submitit").glob("*/*_result.pkl"))
+    assert len(results) == 2  # written by the jobs slurmd ran
