@@ -32,6 +32,7 @@ from pipeline.evaluation import (
     fit_temperature,
     labelled_scenes,
     object_points,
+    parse_labels,
     read_manifest,
     recipe_split,
     summary,
@@ -220,9 +221,8 @@ def evaluate(config: DictConfig, run: Path) -> dict:
     wrong = [r for r in object_rows if r["true"] != OTHER and r["pred"] != r["true"]]
     pictures = []
     for row in wrong[:config.wrong_examples]:
-        cloud = cache.cloud(Path(row["cloud"]))
-        up = cache.up(Path(row["cloud"]))[0] if row["up"] == "plane" else cache.camera_up
-        labels = None if row["labels"] == "all" else tuple(map(int, row["labels"].split("-")))
+        cloud, labels = cache.cloud(Path(row["cloud"])), parse_labels(row["labels"])
+        up, _ = cache.up(Path(row["cloud"]), labels)
         points = cloud.points[object_points(cloud, labels)] @ up_frame(up).T
         pictures.append((f"{Path(row['cloud']).stem} {row['labels']}: {row['true']} -> "
                          f"{row['pred']} ({row['confidence']:.2f})", points))

@@ -208,11 +208,14 @@ class SceneCache:
             self._clouds[path] = voxel_downsample(read_cloud(path), self.spec.voxel_size)
         return self._clouds[path]
 
-    def up(self, path) -> tuple[np.ndarray, str]:
+    def up(self, path, labels: tuple[int, int] | None) -> tuple[np.ndarray, str]:
         """The support plane's normal and "plane", or the camera's up and "camera" when the
-        cloud has no support plane (a single object cut out of its scene)."""
+        cloud has no support plane or the object is the whole cloud (labels None: a single
+        object cut out of its scene)."""
         from pipeline.segmentation import segment_scene
 
+        if labels is None:
+            return self.camera_up, "camera"
         if path not in self._ups:
             cloud = self.cloud(path)
             try:
@@ -237,8 +240,7 @@ def classify_objects(objects: list[LabelledObject], classifier, cache: SceneCach
             index = object_points(cloud, item.labels)
             if len(index) < 2:
                 raise InputError(f"{item.cloud}: {len(index)} point in labels {item.labels_text}")
-            up, up_from = cache.up(item.cloud) if item.labels is not None else \
-                (cache.camera_up, "camera")
+            up, up_from = cache.up(item.cloud, item.labels)
             decision = classify_object(cloud.points[index], up, classifier, cache.spec.parts,
                                        cloud.viewpoint)
         except InputError as error:
