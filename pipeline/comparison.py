@@ -67,9 +67,9 @@ def grouped(rows: list[dict], key: str, metric: str = "test_accuracy") -> list[t
 
 
 def plot_grouped(path, rows: list[dict], key: str, metric: str = "test_accuracy") -> None:
-    from pipeline.report import _pyplot, _save
+    from pipeline.report import pyplot, save_figure
 
-    plt = _pyplot()
+    plt = pyplot()
     groups = grouped(rows, key, metric)
     figure, ax = plt.subplots(figsize=(1.2 * len(groups) + 2, 3.5))
     ax.bar(range(len(groups)), [g[1] for g in groups], yerr=[g[2] for g in groups], capsize=4,
@@ -78,7 +78,7 @@ def plot_grouped(path, rows: list[dict], key: str, metric: str = "test_accuracy"
     low = min(g[1] - g[2] for g in groups) if groups else 0
     ax.set(ylabel=metric.replace("_", " "), xlabel=key, ylim=(max(0, low - 0.05), 1.0),
            title=f"{metric.replace('_', ' ')} by {key} (mean, std)")
-    _save(figure, path)
+    save_figure(figure, path)
 
 
 def _overrides(job: Path) -> dict:

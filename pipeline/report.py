@@ -53,7 +53,7 @@ def per_class_markdown(figures: dict) -> str:
 
 def plot_confusion(path, matrix, title: str, labels=CLASSES) -> None:
     """Counts and row-normalised shares side by side."""
-    plt = _pyplot()
+    plt = pyplot()
     matrix = np.asarray(matrix)
     totals = matrix.sum(axis=1, keepdims=True)
     shares = np.divide(matrix, totals, out=np.zeros(matrix.shape), where=totals > 0)
@@ -66,12 +66,12 @@ def plot_confusion(path, matrix, title: str, labels=CLASSES) -> None:
                     color="white" if value > values.max() / 2 else "black")
         ax.set(xticks=range(len(labels)), yticks=range(len(labels)), xticklabels=labels,
                yticklabels=labels, xlabel="predicted", ylabel="true", title=f"{title}: {name}")
-    _save(figure, path)
+    save_figure(figure, path)
 
 
 def plot_reliability(path, curves: dict[str, dict]) -> None:
     """Accuracy against confidence per bin, one curve per calibration result."""
-    plt = _pyplot()
+    plt = pyplot()
     figure, ax = plt.subplots(figsize=(5, 5))
     ax.plot([0, 1], [0, 1], "k:", label="calibrated")
     for name, result in curves.items():
@@ -81,12 +81,12 @@ def plot_reliability(path, curves: dict[str, dict]) -> None:
     ax.set(xlabel="confidence", ylabel="accuracy", xlim=(0, 1), ylim=(0, 1.02),
            title="Reliability")
     ax.legend(loc="upper left", fontsize=8)
-    _save(figure, path)
+    save_figure(figure, path)
 
 
 def plot_objects(path, objects: list[tuple[str, np.ndarray]]) -> None:
     """Point clouds (in their "up" frame, z up) in perspective, each with its caption."""
-    plt = _pyplot()
+    plt = pyplot()
     columns = min(3, len(objects))
     rows = math.ceil(len(objects) / columns)
     figure = plt.figure(figsize=(4 * columns, 4 * rows))
@@ -97,10 +97,11 @@ def plot_objects(path, objects: list[tuple[str, np.ndarray]]) -> None:
         ax.view_init(elev=25, azim=-60)
         ax.set_axis_off()
         ax.set_title(caption, fontsize=8)
-    _save(figure, path)
+    save_figure(figure, path)
 
 
-def _pyplot():
+def pyplot():
+    """matplotlib.pyplot on the Agg backend (files only, no screen)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -109,11 +110,12 @@ def _pyplot():
     return plt
 
 
-def _save(figure, path) -> None:
+def save_figure(figure, path, dpi: int = 90) -> None:
+    """Write a figure as PNG atomically and close it."""
     figure.tight_layout()
     with atomic_path(path) as tmp:
-        figure.savefig(tmp, dpi=90, format="png")
-    _pyplot().close(figure)
+        figure.savefig(tmp, dpi=dpi, format="png")
+    pyplot().close(figure)
 
 
 def _cell(value):

@@ -136,13 +136,10 @@ def _palette(count: int) -> np.ndarray:
 
 def _preview(path, result, points, object_of, palette) -> None:
     """The scene seen from above its support plane, objects coloured, grasps as lines."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     from pipeline.classify import up_frame
+    from pipeline.report import pyplot, save_figure
 
+    plt = pyplot()
     rotation = up_frame(np.array(result["up"]))
     flat = points @ rotation.T
     figure, axes = plt.subplots(figsize=(7, 7))
@@ -157,6 +154,4 @@ def _preview(path, result, points, object_of, palette) -> None:
             axes.plot(ends[:, 0], ends[:, 1], "k-o", markersize=3)
     axes.set_aspect("equal")
     axes.set_title(f"{result['source']}: {len(result['objects'])} objects")
-    with atomic_path(path) as tmp:
-        figure.savefig(tmp, dpi=100, format="png")
-    plt.close(figure)
+    save_figure(figure, path, dpi=100)
