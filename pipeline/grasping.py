@@ -1,10 +1,11 @@
 """Grasping points on a fitted primitive, scored for a parallel-jaw gripper.
 
-Candidates follow the thesis (3.2.5): a box or cylinder is gripped across a pair of opposite faces
-of its axis-aligned box (the pair along "up" is dropped: the jaws would press on the support), a
-cone across its base, a sphere across a horizontal diameter; no pair closes within 30 degrees of
-"up" while another is left. Each pair slides over its faces (a box's) or along the axis (a
-cylinder's) until its line passes as near the centre of mass as the faces allow: an object of
+Candidates follow the thesis (3.2.5), each kind giving its own (`Kind.contact_pairs`): a box or
+cylinder is gripped across a pair of opposite faces of its axis-aligned box (the pair along "up"
+is dropped: the jaws would press on the support), a cone across its base, a sphere across a
+horizontal diameter; no pair closes within 30 degrees of "up" while another is left. Each pair
+slides over its faces (a box's) or along the axis (a cylinder's) until its line passes as near
+the centre of mass as the faces allow: an object of
 several parts is held through the centre of the whole, not of the part fitted. A pair scores by
 how antipodal it is (the angle between the grasp line and each contact normal against the
 friction cone, as in Nguyen 1988 and Dex-Net), whether it fits the gripper's opening, and how far
@@ -15,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from shapes.kinds.base import ContactPair
 from shapes.primitives import Primitive
 
 MAX_TILT_DEG = 30.0
@@ -37,30 +39,16 @@ class Grasp:
     score: float
 
 
-def candidates(primitive: Primitive, up: np.ndarray,
-               mass_centre=None) -> list[tuple[np.ndarray, np.ndarray]]:
-    """(contacts 2 x 3, outward normals 2 x 3) pairs for the primitive's class, slid toward
+def candidates(primitive: Primitive, up: np.ndarray, mass_centre=None) -> list[ContactPair]:
+    """(contacts 2 x 3, outward normals 2 x 3) pairs for the primitive's kind, slid toward
     `mass_centre` (default: the primitive's centre)."""
     up = np.asarray(up, float) / np.linalg.norm(up)
-    axes, half, centre = primitive.rotation.T, primitive.dims / 2, primitive.translation
+    half = primitive.dims / 2
     # The mass centre in the primitive's frame, held within its extent.
     toward = np.clip(primitive.to_local(np.asarray(
-        centre if mass_centre is None else mass_centre, float)[None])[0], -half, half)
-    pairs = []
-    if primitive.kind in ("cube", "cylinder"):
-        for i in range(3):
-            sides = np.outer([1, -1], axes[i])
-            across = sum(toward[j] * axes[j] for j in range(3) if j != i)
-            pairs.append((centre + across + sides * half[i], sides))
-        if primitive.kind == "cylinder":
-            level = centre + toward[2] * axes[2]
-            pairs = [pairs[2], *_diameters(level, axes[2], half[0], up)]
-        pairs.pop(max(range(len(pairs)), key=lambda k: abs(pairs[k][1][0] @ up)))
-    elif primitive.kind == "cone":
-        base = centre - axes[2] * half[2]  # the apex is at +z in the local frame
-        pairs = _diameters(base, axes[2], half[0], up)
-    else:
-        pairs = _diameters(centre, up, half[0], up)
+        primitive.translation if mass_centre is None else mass_centre, float)[None])[0],
+        -half, half)
+    pairs = primitive.shape.contact_pairs(primitive, toward, up)
     # Jaws closing within MAX_TILT_DEG of "up" would press on the support: keep the others, or
     # the least steep pair when none is left.
     steepness = [abs(normals[0] @ up) for _, normals in pairs]
@@ -93,14 +81,3 @@ def best_grasp(primitive: Primitive, up, mass_centre, gripper: Gripper = Gripper
               for p, n in candidates(primitive, up, mass_centre)]
     scored = [g for g in scored if g.score > 0]
     return max(scored, key=lambda g: g.score) if scored else None
-
-
-def _diameters(centre, axis, radius, up):
-    """Two diameters of the circle (centre, axis, radius): the most horizontal and one across."""
-    axis = axis / np.linalg.norm(axis)
-    first = np.cross(axis, up)
-    if np.linalg.norm(first) < 1e-6:
-        first = np.cross(axis, [1.0, 0.0, 0.0] if abs(axis[0]) < 0.9 else [0.0, 1.0, 0.0])
-    first /= np.linalg.norm(first)
-    second = np.cross(axis, first)
-    return [(centre + np.outer([1, -1], d * radius), np.outer([1, -1], d)) for d in (first, second)]

@@ -13,10 +13,11 @@ import numpy as np
 from pipeline.classify import UNKNOWN, PartSpec, classify_object
 from pipeline.grasping import Gripper, best_grasp
 from pipeline.io import Cloud, voxel_downsample, write_ply
-from pipeline.reconstruction import fit_primitive, parameters
+from pipeline.reconstruction import fit_primitive
 from pipeline.segmentation import SceneSpec, segment_scene
 from shapes import InputError
 from shapes.atomic import atomic_path
+from shapes.kinds import RECOVERY_KIND
 
 
 @dataclass(frozen=True)
@@ -60,7 +61,7 @@ def process_scene(cloud: Cloud, classifier, spec: PipelineSpec = PipelineSpec(),
         decision = classify_object(points, segments.up, classifier, spec.parts, cloud.viewpoint)
         times["classification"] += time.perf_counter() - tick
         tick = time.perf_counter()
-        kind = "cube" if decision.label == UNKNOWN else decision.label
+        kind = RECOVERY_KIND if decision.label == UNKNOWN else decision.label
         chosen = [p.index for p in decision.parts if p.label == kind and not decision.recovery]
         fit = fit_primitive(kind, points[np.concatenate(chosen)] if chosen else points,
                             refine=not decision.recovery)
@@ -78,7 +79,7 @@ def process_scene(cloud: Cloud, classifier, spec: PipelineSpec = PipelineSpec(),
             "iterations": decision.iterations, "recovery": decision.recovery,
             "parts": [{"n_points": len(p.index), "class": p.label, "confidence": p.confidence,
                        "iteration": p.iteration} for p in decision.parts],
-            "primitive": {"kind": fit.primitive.kind, **parameters(fit.primitive),
+            "primitive": {"kind": fit.primitive.kind, **fit.primitive.parameters(),
                           "residual": fit.residual, "dims": fit.primitive.dims.tolist(),
                           "rotation": fit.primitive.rotation.tolist(),
                           "translation": fit.primitive.translation.tolist()},

@@ -1,11 +1,10 @@
-"""Procedural partial-view primitives: shapes, a virtual depth scanner, the voxelizer, datasets.
+"""Procedural partial-view shapes: their kinds, a virtual depth scanner, the voxelizer, datasets.
 
 Everything the classifier learns from, and the one voxelizer that the scene pipeline also calls on
-real clusters. Labels follow `CLASSES` in this fixed order.
+real clusters. Labels follow `CLASSES`, the order of the kinds' registry (`shapes.kinds`).
 """
 
-CLASSES: tuple[str, ...] = ("cube", "cylinder", "cone", "sphere")
+from shapes.errors import InputError
+from shapes.kinds import CLASSES
 
-
-class InputError(ValueError):
-    """Bad input or configuration; its message is one line that names the problem."""
+__all__ = ["CLASSES", "InputError"]

@@ -1,17 +1,17 @@
-"""The four primitives: random dimensions, a resting pose on the floor, meshes, surface distance.
+"""Primitives placed in the world: the ranges they are drawn from, a resting pose on the floor.
 
-A primitive's local frame has its axis (cylinder, cone) along z and the centre of its bounding box
-at the origin; `dims` are the full extents along local x, y, z. The world frame has the floor at
+What differs between kinds of shape (mesh, dimensions, surface distance, ...) is in
+`shapes.kinds`; see there for the local frame and `dims`. The world frame has the floor at
 z = 0 with z up; every sampled primitive rests on the floor, centred above the origin.
 """
 
-import functools
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from shapes import CLASSES, InputError
+from shapes.errors import InputError
+from shapes.kinds import CLASSES, Kind, get_kind
 
 ATTITUDES = ("standing", "lying", "tipped")
 
@@ -61,12 +61,16 @@ class Primitive:
     translation: np.ndarray
 
     @property
+    def shape(self) -> Kind:
+        return get_kind(self.kind)
+
+    @property
     def label(self) -> int:
         return CLASSES.index(self.kind)
 
     def mesh(self) -> tuple[np.ndarray, np.ndarray]:
         """World-frame triangle mesh: float32 vertices (V x 3), uint32 triangles (T x 3)."""
-        vertices, triangles = unit_mesh(self.kind)
+        vertices, triangles = self.shape.unit_mesh
         world = (vertices * self.dims) @ self.rotation.T + self.translation
         return world.astype(np.float32), triangles
 
@@ -75,78 +79,40 @@ class Primitive:
 
     def surface_distance(self, points: np.ndarray) -> np.ndarray:
         """Unsigned distance of world points to the ideal (untessellated) surface."""
-        return SURFACE_DISTANCE[self.kind](self.to_local(points), self.dims)
+        return self.shape.surface_distance(self.to_local(points), self.dims)
 
+    def sample_surface(self, count: int, rng: np.random.Generator) -> np.ndarray:
+        """`count` points spread uniformly over the surface (of its mesh), world frame."""
+        vertices, triangles = self.mesh()
+        corners = vertices.astype(float)[triangles]
+        areas = np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0],
+                                        corners[:, 2] - corners[:, 0]), axis=1)
+        which = rng.choice(len(triangles), count, p=areas / areas.sum())
+        u, v = rng.random((2, count))
+        flip = u + v > 1
+        u, v = np.where(flip, 1 - u, u), np.where(flip, 1 - v, v)
+        a, b, c = corners[which].transpose(1, 0, 2)
+        return a + u[:, None] * (b - a) + v[:, None] * (c - a)
 
-@functools.cache
-def unit_mesh(kind: str) -> tuple[np.ndarray, np.ndarray]:
-    """A mesh of the primitive with unit dims, centred on its bounding box, axis along z."""
-    import open3d as o3d
-
-    if kind == "cube":
-        mesh = o3d.geometry.TriangleMesh.create_box(1.0, 1.0, 1.0)
-        shift = -0.5
-    elif kind == "cylinder":
-        mesh = o3d.geometry.TriangleMesh.create_cylinder(0.5, 1.0, resolution=48, split=1)
-        shift = 0.0
-    elif kind == "cone":
-        mesh = o3d.geometry.TriangleMesh.create_cone(0.5, 1.0, resolution=48, split=1)
-        shift = np.array([0.0, 0.0, -0.5])
-    elif kind == "sphere":
-        mesh = o3d.geometry.TriangleMesh.create_sphere(0.5, resolution=24)
-        shift = 0.0
-    else:
-        raise InputError(f"unknown class {kind!r} (known: {', '.join(CLASSES)})")
-    vertices = np.asarray(mesh.vertices) + shift
-    return vertices, np.asarray(mesh.triangles, dtype=np.uint32)
+    def parameters(self) -> dict:
+        """The primitive in its kind's own terms (see each kind's `parameters`)."""
+        return self.shape.parameters(self)
 
 
 def sample_primitive(kind: str, rng: np.random.Generator, spec: PrimitiveSpec) -> Primitive:
     """A random primitive of class `kind` resting on the floor in a random attitude and yaw."""
-    dims = _sample_dims(kind, rng, spec)
+    shape = get_kind(kind)
+    dims = shape.sample_dims(rng, spec)
     names = list(spec.attitude)
     weights = np.array([spec.attitude[n] for n in names], dtype=float)
     attitude = names[rng.choice(len(names), p=weights / weights.sum())]
-    tilt = _tilt(kind, attitude, dims, rng, spec)
+    tilt = shape.tilt(attitude, dims, rng, spec)
     spin = rng.uniform(0, 2 * math.pi)
     yaw = rng.uniform(0, 2 * math.pi)
     rotation = _rot_z(yaw) @ _rot_x(tilt) @ _rot_z(spin)
-    vertices = (unit_mesh(kind)[0] * dims) @ rotation.T
+    vertices = (shape.unit_mesh[0] * dims) @ rotation.T
     translation = np.array([0.0, 0.0, -vertices[:, 2].min()])
     return Primitive(kind, dims, rotation, translation)
-
-
-def _sample_dims(kind: str, rng: np.random.Generator, spec: PrimitiveSpec) -> np.ndarray:
-    size = rng.uniform(*spec.size)
-    if kind == "cube":
-        if rng.random() < spec.cube_probability:
-            return np.full(3, size)
-        sides = [1.0, _log_uniform(rng, spec.box_aspect), _log_uniform(rng, spec.box_aspect)]
-        return size * rng.permutation(np.array(sides))
-    if kind in ("cylinder", "cone"):
-        aspect = _log_uniform(rng, spec.cylinder_aspect if kind == "cylinder" else spec.cone_aspect)
-        diameter, height = (size, size * aspect) if aspect <= 1 else (size / aspect, size)
-        return np.array([diameter, diameter, height])
-    if kind == "sphere":
-        return np.full(3, size)
-    raise InputError(f"unknown class {kind!r} (known: {', '.join(CLASSES)})")
-
-
-def _tilt(kind, attitude, dims, rng, spec) -> float:
-    """Angle of the local z axis from the world's up."""
-    if attitude == "standing" or kind == "sphere":
-        return 0.0
-    if attitude == "tipped":
-        return math.radians(rng.uniform(*spec.tipped_deg))
-    if kind == "cone":
-        # A cone on its side rests on a generator line: the apex dips by the half-angle.
-        return math.pi / 2 + math.atan2(dims[0] / 2, dims[2])
-    return math.pi / 2
-
-
-def _log_uniform(rng: np.random.Generator, bounds) -> float:
-    low, high = bounds
-    return float(np.exp(rng.uniform(np.log(low), np.log(high))))
 
 
 def _rot_x(angle: float) -> np.ndarray:
@@ -157,43 +123,3 @@ def _rot_x(angle: float) -> np.ndarray:
 def _rot_z(angle: float) -> np.ndarray:
     c, s = math.cos(angle), math.sin(angle)
     return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
-
-
-def _box_distance(local, dims):
-    q = np.abs(local) - dims / 2
-    outside = np.linalg.norm(np.maximum(q, 0), axis=1)
-    inside = np.minimum(q.max(axis=1), 0)
-    return np.abs(outside + inside)
-
-
-def _cylinder_distance(local, dims):
-    radius, half = dims[0] / 2, dims[2] / 2
-    q = np.stack([np.hypot(local[:, 0], local[:, 1]) - radius, np.abs(local[:, 2]) - half], 1)
-    outside = np.linalg.norm(np.maximum(q, 0), axis=1)
-    inside = np.minimum(q.max(axis=1), 0)
-    return np.abs(outside + inside)
-
-
-def _cone_distance(local, dims):
-    """Distance to a cone with apex at z = +h/2 and base disc (radius r) at z = -h/2."""
-    radius, height = dims[0] / 2, dims[2]
-    rho = np.hypot(local[:, 0], local[:, 1])
-    z = local[:, 2] + height / 2  # 0 at the base, height at the apex
-    # Distance to the lateral segment from (radius, 0) to (0, height) in the (rho, z) half-plane.
-    seg = np.array([-radius, height])
-    t = np.clip(((rho - radius) * seg[0] + z * seg[1]) / (seg @ seg), 0, 1)
-    lateral = np.hypot(rho - (radius + t * seg[0]), z - t * seg[1])
-    base = np.hypot(np.maximum(rho - radius, 0), z)
-    return np.minimum(lateral, base)
-
-
-def _sphere_distance(local, dims):
-    return np.abs(np.linalg.norm(local, axis=1) - dims[0] / 2)
-
-
-SURFACE_DISTANCE = {
-    "cube": _box_distance,
-    "cylinder": _cylinder_distance,
-    "cone": _cone_distance,
-    "sphere": _sphere_distance,
-}

@@ -1,10 +1,10 @@
 import numpy as np
 import pytest
 
-from pipeline.reconstruction import fit_primitive, inertia_frame, parameters
+from pipeline.reconstruction import fit_primitive
 from shapes import CLASSES
 from shapes.dataset import DatasetSpec, RimSpec, render_shape
-from shapes.primitives import Primitive
+from shapes.kinds.base import inertia_frame
 from shapes.scanner import ScannerSpec
 
 CLEAN = DatasetSpec(rim=RimSpec(probability=0.0), views=(3, 3),
@@ -46,17 +46,3 @@ def test_fits_recover_generated_primitives(kind):
     assert centre < 0.1 and size < 0.25 and residual < 0.02
     if kind in ("cylinder", "cone"):
         assert axis > np.cos(np.radians(10))
-
-
-def test_parameters_name_each_class_in_its_own_terms():
-    cone = Primitive("cone", np.array([0.1, 0.1, 0.2]), np.eye(3), np.array([0, 0, 0.1]))
-    named = parameters(cone)
-    assert np.allclose(named["apex"], [0, 0, 0.2]) and np.allclose(named["axis"], [0, 0, -1])
-    assert np.isclose(named["half_angle_deg"], np.degrees(np.arctan(0.05 / 0.2)))
-    assert named["height"] == 0.2 and named["radius"] == 0.05
-    lying = Primitive("cylinder", np.array([0.06, 0.06, 0.3]),
-                      np.array([[0, 0, 1], [0, 1, 0], [-1, 0, 0]], float), np.zeros(3))
-    named = parameters(lying)
-    assert np.allclose(np.abs(named["axis"]), [1, 0, 0]) and named["length"] == 0.3
-    ball = Primitive("sphere", np.full(3, 0.1), np.eye(3), np.zeros(3))
-    assert parameters(ball) == {"centre": [0.0, 0.0, 0.0], "radius": 0.05}

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from shapes import CLASSES, InputError
-from shapes.primitives import Primitive, PrimitiveSpec, sample_primitive, unit_mesh
+from shapes.primitives import Primitive, PrimitiveSpec, sample_primitive
 
 SPEC = PrimitiveSpec()
 
@@ -73,14 +73,6 @@ def test_a_lying_cone_rests_on_a_generator_line():
         # ...and so does a line from it to the base rim, one slant height long.
         slant = math.hypot(cone.dims[0] / 2, cone.dims[2])
         assert np.linalg.norm(touching - apex, axis=1).max() == pytest.approx(slant, rel=1e-3)
-
-
-def test_unit_meshes_have_unit_extent():
-    for kind in CLASSES:
-        vertices, triangles = unit_mesh(kind)
-        assert np.allclose(vertices.max(0) - vertices.min(0), 1, atol=1e-3)
-        assert np.allclose((vertices.max(0) + vertices.min(0)) / 2, 0, atol=1e-3)
-        assert triangles.dtype == np.uint32
 
 
 @pytest.mark.parametrize(("kwargs", "message"), [

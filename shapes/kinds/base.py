@@ -1,0 +1,163 @@
+"""What a shape kind is (`Kind`), and the geometry several kinds share.
+
+A primitive's local frame has its axis (cylinder, cone) along z and the centre of its bounding box
+at the origin; `dims` are the full extents along local x, y, z. Methods that take a `primitive`
+take a `shapes.primitives.Primitive` (kind, dims, rotation, translation; world = rotation @ local
++ translation).
+"""
+
+import functools
+import math
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+
+import numpy as np
+
+# A pair of grasp contacts (2 x 3) and the outward surface normals there (2 x 3).
+ContactPair = tuple[np.ndarray, np.ndarray]
+# A placed shape before it is a Primitive: dims, rotation, translation.
+Placement = tuple[np.ndarray, np.ndarray, np.ndarray]
+
+
+@dataclass(frozen=True)
+class InertiaFrame:
+    """Centre of mass; axes as rows, major first (right-handed); the oriented bounding box."""
+
+    mass_centre: np.ndarray
+    axes: np.ndarray
+    box_centre: np.ndarray
+    box_size: np.ndarray
+
+
+def inertia_frame(points: np.ndarray) -> InertiaFrame:
+    """PCL's MomentOfInertiaEstimation: the covariance's eigenvectors as major/middle/minor axes
+    and the bounding box in that frame."""
+    centre = points.mean(axis=0)
+    _, vectors = np.linalg.eigh(np.cov((points - centre).T) if len(points) > 1 else np.eye(3))
+    axes = vectors[:, ::-1].T.copy()
+    axes[2] = np.cross(axes[0], axes[1])
+    local = (points - centre) @ axes.T
+    low, high = local.min(axis=0), local.max(axis=0)
+    return InertiaFrame(centre, axes, centre + ((low + high) / 2) @ axes, high - low)
+
+
+class Kind(ABC):
+    """One kind of shape. Subclasses set `name` and implement the abstract methods."""
+
+    name: str = ""
+
+    # --- the generator ---------------------------------------------------------------------
+    @abstractmethod
+    def make_unit_mesh(self):
+        """An Open3D TriangleMesh with unit dims, and the shift that centres its bounding box."""
+
+    @abstractmethod
+    def sample_dims(self, rng: np.random.Generator, spec) -> np.ndarray:
+        """Random full extents (x, y, z) from a `shapes.primitives.PrimitiveSpec`."""
+
+    def tilt(self, attitude: str, dims, rng: np.random.Generator, spec) -> float:
+        """The angle of the local z axis from the world's up in an attitude: standing upright,
+        lying on its side, or tipped on an edge by an angle drawn from spec.tipped_deg."""
+        if attitude == "standing":
+            return 0.0
+        if attitude == "tipped":
+            return math.radians(rng.uniform(*spec.tipped_deg))
+        return math.pi / 2
+
+    @abstractmethod
+    def surface_distance(self, local: np.ndarray, dims: np.ndarray) -> np.ndarray:
+        """Unsigned distance of local-frame points to the ideal (untessellated) surface."""
+
+    # --- the pipeline: fitting, publishing, grasping -----------------------------------------
+    @abstractmethod
+    def first_guesses(self, points: np.ndarray, frame: InertiaFrame) -> list[Placement]:
+        """Starting placements for a least-squares fit to `points`, read off their frame."""
+
+    @abstractmethod
+    def free_sizes(self, dims: np.ndarray) -> np.ndarray:
+        """The sizes a fit adjusts (a cylinder's diameter and height, a sphere's diameter)."""
+
+    @abstractmethod
+    def dims_from_sizes(self, sizes: np.ndarray) -> np.ndarray:
+        """The inverse of `free_sizes`."""
+
+    @abstractmethod
+    def parameters(self, primitive) -> dict:
+        """The primitive in this kind's own terms (lists, metres; angles in degrees)."""
+
+    @abstractmethod
+    def contact_pairs(self, primitive, toward: np.ndarray, up: np.ndarray) -> list[ContactPair]:
+        """Where a parallel-jaw gripper may close on the primitive, slid toward `toward` (the
+        centre of mass in the local frame, held within the extent); `up` is a unit vector."""
+
+    @functools.cached_property
+    def unit_mesh(self) -> tuple[np.ndarray, np.ndarray]:
+        """Float vertices (V x 3) and uint32 triangles of the unit-dims mesh, centred on its
+        bounding box, axis along z."""
+        mesh, shift = self.make_unit_mesh()
+        return np.asarray(mesh.vertices) + shift, np.asarray(mesh.triangles, dtype=np.uint32)
+
+
+def log_uniform(rng: np.random.Generator, bounds) -> float:
+    low, high = bounds
+    return float(np.exp(rng.uniform(np.log(low), np.log(high))))
+
+
+def inside_outside(q: np.ndarray) -> np.ndarray:
+    """Unsigned distance from per-axis excesses q (N x k) of a convex extrusion's bounds."""
+    outside = np.linalg.norm(np.maximum(q, 0), axis=1)
+    inside = np.minimum(q.max(axis=1), 0)
+    return np.abs(outside + inside)
+
+
+def face_pair(primitive, toward: np.ndarray, axis: int) -> ContactPair:
+    """The two faces of the bounding box across local `axis`, at the point nearest `toward`."""
+    axes, half, centre = primitive.rotation.T, primitive.dims / 2, primitive.translation
+    sides = np.outer([1, -1], axes[axis])
+    across = sum(toward[j] * axes[j] for j in range(3) if j != axis)
+    return centre + across + sides * half[axis], sides
+
+
+def drop_steepest(pairs: list[ContactPair], up: np.ndarray) -> list[ContactPair]:
+    """The pairs less the one closing most nearly along `up` (its jaws would press on the
+    support)."""
+    steepest = max(range(len(pairs)), key=lambda k: abs(pairs[k][1][0] @ up))
+    return [pair for k, pair in enumerate(pairs) if k != steepest]
+
+
+def diameters(centre, axis, radius, up) -> list[ContactPair]:
+    """Two diameters of the circle (centre, axis, radius): the most horizontal and one across."""
+    axis = axis / np.linalg.norm(axis)
+    first = np.cross(axis, up)
+    if np.linalg.norm(first) < 1e-6:
+        first = np.cross(axis, [1.0, 0.0, 0.0] if abs(axis[0]) < 0.9 else [0.0, 1.0, 0.0])
+    first /= np.linalg.norm(first)
+    second = np.cross(axis, first)
+    return [(centre + np.outer([1, -1], d * radius), np.outer([1, -1], d)) for d in (first, second)]
+
+
+def axial_placements(points: np.ndarray, frame: InertiaFrame,
+                     apex_away: bool = False) -> list[Placement]:
+    """A solid of revolution along each of the three inertia axes (the major one for a long
+    shape, the minor one for a flat disc), its width from the other two extents. apex_away: +z
+    local points away from the centre of mass (a cone's apex)."""
+    guesses = []
+    for along in range(3):
+        axis = frame.axes[along]
+        across = [frame.axes[i] for i in range(3) if i != along]
+        diameter = max(frame.box_size[i] for i in range(3) if i != along)
+        if apex_away and np.mean((points - frame.box_centre) @ axis) > 0:
+            axis = -axis
+        rotation = np.stack([across[0], np.cross(axis, across[0]), axis], axis=1)
+        dims = np.maximum([diameter, diameter, frame.box_size[along]], 1e-6)
+        guesses.append((dims, rotation, frame.box_centre))
+    return guesses
+
+
+def revolution_dims(rng: np.random.Generator, size, aspect) -> np.ndarray:
+    """A solid of revolution's dims: the largest extent drawn from `size`, height over diameter
+    log-uniformly from `aspect`."""
+    size = rng.uniform(*size)
+    ratio = log_uniform(rng, aspect)
+    diameter, height = (size, size * ratio) if ratio <= 1 else (size / ratio, size)
+    return np.array([diameter, diameter, height])
