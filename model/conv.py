@@ -108,7 +108,7 @@ def _fast_backward(strides, padding, residuals, dy):
     if x.shape[-1] == 1:
         dkernel = cpu_kernels.sparse_kernel_gradient(x, dy, kernel.shape, strides, padding)
     elif all(s == 1 for s in strides):
-        dkernel = cpu_kernels.dense_kernel_gradient(x, dy, kernel.shape, padding)
+        dkernel = cpu_kernels.dense_kernel_gradient(x, dy, padding)
     else:
         dkernel = jax.vjp(lambda k: _folded(x, k, strides, padding), kernel)[1](dy)[0]
     return dx, dkernel

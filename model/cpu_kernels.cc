@@ -1,6 +1,8 @@
 // 3D convolution and pooling kernels for the CPU, where XLA's own are slow.
 //
 // Layouts are those of the Python side: input NDHWC, kernel DHWIO, output NDHWC, float32.
+// The handlers check nothing: the wrappers in cpu_kernels.py check the shapes, dtypes and
+// alignment named here at trace time.
 //
 // Sparse input (SparseConvForward, SparseConvKernelGradient): both passes visit only the nonzero
 // input values, so their cost is (nonzeros x kernel volume x output channels) instead of

@@ -6,6 +6,9 @@ block of it in registers. Max pooling's gradient (select-and-scatter in XLA) is 
 The library is compiled with the system's C++ compiler against the XLA FFI headers that jaxlib
 ships, once per source, compiler and machine, into $VOXGRASP_CACHE (default ~/.cache/voxgrasp).
 `available()` is false where that fails.
+
+The C++ handlers check nothing: each wrapper here checks the shapes, dtypes and alignment its
+handler relies on right before the call, at trace time, and raises `KernelPreconditionError`.
 """
 
 import ctypes
@@ -83,6 +86,50 @@ def _cpu_flags() -> str:
     return next((line for line in text.splitlines() if line.startswith("flags")), "")
 
 
+class KernelPreconditionError(ValueError):
+    """An argument a CPU kernel would misread: the C++ handlers check nothing themselves."""
+
+
+def _require(condition: bool, target: str, argument: str, expected, actual) -> None:
+    if not condition:
+        raise KernelPreconditionError(f"{target}: {argument} must be {expected}, got {actual}")
+
+
+def _check_array(target: str, name: str, array, dtype=jnp.float32) -> None:
+    """Every buffer the kernels take is 5D (NDHWC or DHWIO), and all but argmax are float32."""
+    _require(array.ndim == 5, target, f"{name}.ndim", 5, array.ndim)
+    _require(array.dtype == dtype, target, f"{name}.dtype", jnp.dtype(dtype).name, array.dtype)
+
+
+def _check_in_channels(target: str, x, kernel_shape) -> None:
+    _require(kernel_shape[3] == x.shape[4], target, "the kernel's input channels",
+             f"x.shape[4] = {x.shape[4]}", kernel_shape[3])
+
+
+def _check_multiple(target: str, argument: str, value: int, factor: int) -> None:
+    _require(value % factor == 0, target, argument, f"a multiple of {factor}", value)
+
+
+def _check_int32_indexable(target: str, argument: str, shape) -> None:
+    """Max pooling keeps each maximum's flat input index in an int32."""
+    size = int(np.prod(shape))
+    _require(size < 2**31, target, f"the element count of {argument}", "below 2**31", size)
+
+
+def _check_sparse_geometry(target: str, x, kernel_shape, strides, padding) -> tuple:
+    """The output shape of the sparse convolution; strides, padding and kernel must fit x."""
+    _require(len(kernel_shape) == 5, target, "the kernel's rank", 5, len(kernel_shape))
+    _check_in_channels(target, x, kernel_shape)
+    _require(len(strides) == 3 and all(s >= 1 for s in strides), target, "strides",
+             "3 positive integers", tuple(strides))
+    _require(len(padding) == 3 and all(len(pair) == 2 for pair in padding), target, "padding",
+             "3 (low, high) pairs", tuple(padding))
+    shape = _output_shape(x.shape, kernel_shape, strides, padding)
+    _require(all(n >= 1 for n in shape[1:4]), target, "the output's spatial shape", "positive",
+             shape[1:4])
+    return shape
+
+
 def _attributes(strides, padding) -> dict:
     return {name: np.int64(value) for name, value in
             zip(("sd", "sh", "sw", "pd", "ph", "pw"),
@@ -97,45 +144,81 @@ def _output_shape(shape, kernel_shape, strides, padding) -> tuple:
 
 def sparse_forward(x, kernel, strides, padding):
     """A 3D convolution (NDHWC x DHWIO, float32, explicit padding) that skips zero inputs."""
-    out = jax.ShapeDtypeStruct(_output_shape(x.shape, kernel.shape, strides, padding),
-                               jnp.float32)
-    return jax.ffi.ffi_call("voxgrasp_sparse_forward", out)(
+    _check_array("sparse_forward", "x", x)
+    _check_array("sparse_forward", "kernel", kernel)
+    shape = _check_sparse_geometry("sparse_forward", x, kernel.shape, strides, padding)
+    return jax.ffi.ffi_call("voxgrasp_sparse_forward", jax.ShapeDtypeStruct(shape, jnp.float32))(
         x, kernel, **_attributes(strides, padding))
 
 
 def sparse_kernel_gradient(x, dy, kernel_shape, strides, padding):
     """The kernel gradient of `sparse_forward`, summed over the batch."""
+    _check_array("sparse_kernel_gradient", "x", x)
+    _check_array("sparse_kernel_gradient", "dy", dy)
+    shape = _check_sparse_geometry("sparse_kernel_gradient", x, kernel_shape, strides, padding)
+    _require(dy.shape == shape, "sparse_kernel_gradient", "dy.shape", shape, dy.shape)
     return jax.ffi.ffi_call("voxgrasp_sparse_kernel_gradient",
-                            jax.ShapeDtypeStruct(kernel_shape, jnp.float32))(
+                            jax.ShapeDtypeStruct(tuple(kernel_shape), jnp.float32))(
         x, dy, **_attributes(strides, padding))
 
 
 def dense_forward(x, kernel, padding):
-    """A stride-1 3D convolution (NDHWC x DHWIO, float32, explicit padding)."""
+    """A stride-1 3D convolution (NDHWC x DHWIO, float32, explicit non-negative padding)."""
     features = kernel.shape[4]
-    pad_f = -features % 16
     x = jnp.pad(x, ((0, 0), *padding, (0, 0)))
-    kernel = jnp.pad(kernel, ((0, 0),) * 4 + ((0, pad_f),))
+    kernel = jnp.pad(kernel, ((0, 0),) * 4 + ((0, -features % 16),))
+    return dense_forward_aligned(x, kernel)[..., :features]
+
+
+def dense_forward_aligned(x, kernel):
+    """`dense_forward` without padding: x padded spatially, kernel.shape[4] a multiple of 16."""
+    _check_array("dense_forward", "x", x)
+    _check_array("dense_forward", "kernel", kernel)
+    _check_in_channels("dense_forward", x, kernel.shape)
+    _check_multiple("dense_forward", "kernel.shape[4]", kernel.shape[4], 16)
+    _require(all(n >= k for n, k in zip(x.shape[1:4], kernel.shape[:3], strict=True)),
+             "dense_forward", "x.shape[1:4]", f"at least the kernel's {kernel.shape[:3]}",
+             x.shape[1:4])
     shape = _output_shape(x.shape, kernel.shape, (1, 1, 1), ((0, 0),) * 3)
-    out = jax.ffi.ffi_call("voxgrasp_dense_forward",
-                           jax.ShapeDtypeStruct(shape, jnp.float32))(x, kernel)
-    return out[..., :features]
+    return jax.ffi.ffi_call("voxgrasp_dense_forward",
+                            jax.ShapeDtypeStruct(shape, jnp.float32))(x, kernel)
 
 
-def dense_kernel_gradient(x, dy, kernel_shape, padding):
+def dense_kernel_gradient(x, dy, padding):
     """The kernel gradient of a stride-1 3D convolution, summed over the batch on the CPU."""
-    channels, features = kernel_shape[3], kernel_shape[4]
-    pad_c, pad_f = -channels % 8, -features % 16
-    x = jnp.pad(x, ((0, 0), *padding, (0, pad_c)))
-    dy = jnp.pad(dy, ((0, 0), (0, 0), (0, 0), (0, 0), (0, pad_f)))
-    padded = (*kernel_shape[:3], channels + pad_c, features + pad_f)
-    grad = jax.ffi.ffi_call("voxgrasp_dense_kernel_gradient",
-                            jax.ShapeDtypeStruct(padded, jnp.float32))(x, dy)
-    return grad[..., :channels, :features]
+    channels, features = x.shape[4], dy.shape[4]
+    x = jnp.pad(x, ((0, 0), *padding, (0, -channels % 8)))
+    dy = jnp.pad(dy, ((0, 0),) * 4 + ((0, -features % 16),))
+    return dense_kernel_gradient_aligned(x, dy)[..., :channels, :features]
+
+
+def dense_kernel_gradient_aligned(x, dy):
+    """`dense_kernel_gradient` without padding: x.shape[4] a multiple of 8, dy.shape[4] of 16.
+
+    x is padded spatially already: the kernel's taps are x's spatial shape less dy's, plus 1.
+    """
+    _check_array("dense_kernel_gradient", "x", x)
+    _check_array("dense_kernel_gradient", "dy", dy)
+    _require(dy.shape[0] == x.shape[0], "dense_kernel_gradient", "dy.shape[0]",
+             f"x.shape[0] = {x.shape[0]}", dy.shape[0])
+    _check_multiple("dense_kernel_gradient", "x.shape[4]", x.shape[4], 8)
+    _check_multiple("dense_kernel_gradient", "dy.shape[4]", dy.shape[4], 16)
+    taps = tuple(n - m + 1 for n, m in zip(x.shape[1:4], dy.shape[1:4], strict=True))
+    _require(all(k >= 1 for k in taps), "dense_kernel_gradient", "dy.shape[1:4]",
+             f"at most x's {x.shape[1:4]}", dy.shape[1:4])
+    return jax.ffi.ffi_call("voxgrasp_dense_kernel_gradient",
+                            jax.ShapeDtypeStruct((*taps, x.shape[4], dy.shape[4]), jnp.float32))(
+        x, dy)
 
 
 def max_pool_forward(x, window):
     """Max over non-overlapping windows tiling an NDHWC input; also each maximum's flat index."""
+    _check_array("max_pool_forward", "x", x)
+    _require(len(window) == 3 and all(w >= 1 and n % w == 0 for n, w in
+                                      zip(x.shape[1:4], window, strict=True)),
+             "max_pool_forward", "window", f"3 sizes dividing x.shape[1:4] = {x.shape[1:4]}",
+             tuple(window))
+    _check_int32_indexable("max_pool_forward", "x", x.shape)
     shape = (x.shape[0], *(n // w for n, w in zip(x.shape[1:4], window, strict=True)), x.shape[4])
     return jax.ffi.ffi_call("voxgrasp_max_pool_forward",
                             (jax.ShapeDtypeStruct(shape, jnp.float32),
@@ -143,5 +226,18 @@ def max_pool_forward(x, window):
 
 
 def max_pool_backward(dy, argmax, input_shape):
+    """The gradient of `max_pool_forward`: each dy value goes to its window's maximum."""
+    _check_array("max_pool_backward", "dy", dy)
+    _check_array("max_pool_backward", "argmax", argmax, jnp.int32)
+    _require(argmax.shape == dy.shape, "max_pool_backward", "argmax.shape", dy.shape,
+             argmax.shape)
+    input_shape = tuple(input_shape)
+    _require(len(input_shape) == 5 and input_shape[0] == dy.shape[0]
+             and input_shape[4] == dy.shape[4]
+             and all(m >= 1 and n % m == 0
+                     for n, m in zip(input_shape[1:4], dy.shape[1:4], strict=True)),
+             "max_pool_backward", "input_shape",
+             f"dy.shape {dy.shape} with its spatial sizes multiplied by the window", input_shape)
+    _check_int32_indexable("max_pool_backward", "input_shape", input_shape)
     return jax.ffi.ffi_call("voxgrasp_max_pool_backward",
                             jax.ShapeDtypeStruct(input_shape, jnp.float32))(dy, argmax)
