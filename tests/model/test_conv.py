@@ -1,3 +1,5 @@
+import warnings
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -85,3 +87,54 @@ def test_fast_gradients_are_bitwise_repeatable():
         first = np.asarray(grad(w))
         for _ in range(5):
             np.testing.assert_array_equal(np.asarray(grad(w)), first)
+
+
+@pytest.fixture
+def no_compiler(monkeypatch, tmp_path):
+    """No C++ compiler and an empty kernel cache; afterwards the kernels are built (found) again."""
+    monkeypatch.setenv("CXX", str(tmp_path / "no-such-g++"))
+    monkeypatch.setenv("VOXGRASP_CACHE", str(tmp_path / "cache"))
+    cpu_kernels.available.cache_clear()
+    yield
+    cpu_kernels.available.cache_clear()
+
+
+def _conv_then_pool(ops, strides):
+    def layer(x, w):
+        return ops.max_pool(ops.conv(x, w, strides, "SAME", dimension_numbers=NDHWC), 2)
+    return layer
+
+
+def _output_and_gradients(layer):
+    def run(x, w, cotangent):
+        out, layer_vjp = jax.vjp(layer, x, w)
+        return out, *layer_vjp(cotangent)
+    return run
+
+
+@pytest.mark.parametrize(("shape", "kernel", "strides"), [
+    ((2, 8, 8, 8, 1), (3, 3, 3, 1, 4), (1, 1, 1)),
+    ((1, 8, 6, 8, 3), (3, 3, 3, 3, 5), (2, 1, 1)),
+])
+def test_without_a_compiler_auto_falls_back_to_folded_and_xla_pooling(no_compiler, shape,
+                                                                      kernel, strides):
+    rng = np.random.default_rng(2)
+    x = jnp.asarray(rng.normal(size=shape), dtype=jnp.float32)
+    w = jnp.asarray(rng.normal(size=kernel), dtype=jnp.float32)
+    fallback = _output_and_gradients(_conv_then_pool(implementation("auto"), strides))
+    native_layer = _conv_then_pool(implementation("native"), strides)
+    cotangent = jnp.asarray(rng.normal(size=jax.eval_shape(native_layer, x, w).shape),
+                            dtype=jnp.float32)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        assert not cpu_kernels.available()
+        assert not cpu_kernels.available()
+        jaxpr = str(jax.make_jaxpr(fallback)(x, w, cotangent))
+        actual = jax.jit(fallback)(x, w, cotangent)
+    unavailable = [w for w in caught if "kernels are unavailable" in str(w.message)]
+    assert len(unavailable) == 1
+    assert "falling back to the folded convolution" in str(unavailable[0].message)
+    assert "voxgrasp" not in jaxpr
+    expected = jax.jit(_output_and_gradients(native_layer))(x, w, cotangent)
+    for got, want in zip(actual, expected, strict=True):
+        np.testing.assert_allclose(got, want, rtol=1e-4, atol=1e-4)
