@@ -10,8 +10,10 @@ from model import cpu_kernels
 from model.conv import (
     NDHWC,
     fast_conv_general_dilated,
+    fast_max_pool,
     folded_conv_general_dilated,
     implementation,
+    xla_max_pool,
 )
 from shapes import InputError
 
@@ -138,3 +140,41 @@ def test_without_a_compiler_auto_falls_back_to_folded_and_xla_pooling(no_compile
     expected = jax.jit(_output_and_gradients(native_layer))(x, w, cotangent)
     for got, want in zip(actual, expected, strict=True):
         np.testing.assert_allclose(got, want, rtol=1e-4, atol=1e-4)
+
+
+def _pool_value_and_vjp(pool, x, size, weights):
+    pooled, pool_vjp = jax.vjp(lambda x: pool(x, size), x)
+    return pooled, pool_vjp(weights)[0]
+
+
+@pytest.mark.parametrize(("shape", "size"), [
+    ((1, 4, 4, 4, 16), 2),
+    ((3, 6, 4, 8, 32), 2),
+    ((3, 9, 3, 6, 16), 3),
+    ((1, 3, 9, 15, 32), 3),
+])
+def test_fast_max_pool_gradient_equals_xla(shape, size):
+    """The gradient of sum(pool(x) * weights), on an input without ties: distinct values."""
+    rng = np.random.default_rng(3)
+    x = jnp.asarray(rng.permutation(np.prod(shape)).reshape(shape), dtype=jnp.float32)
+    weights = jnp.asarray(rng.normal(size=xla_max_pool(x, size).shape), dtype=jnp.float32)
+    assert "voxgrasp_max_pool_backward" in str(
+        jax.make_jaxpr(lambda x: _pool_value_and_vjp(fast_max_pool, x, size, weights))(x))
+    for got, want in zip(_pool_value_and_vjp(fast_max_pool, x, size, weights),
+                         _pool_value_and_vjp(xla_max_pool, x, size, weights), strict=True):
+        np.testing.assert_array_equal(got, want)
+
+
+def test_fast_max_pool_sends_a_tied_gradient_to_the_first_maximum_as_xla_does():
+    """Ties are common after a ReLU: the first maximum of a window, in D, H, W order, gets it."""
+    rng = np.random.default_rng(4)
+    weights = jnp.asarray(rng.normal(size=(3, 2, 2, 3, 16)), dtype=jnp.float32)
+    constant = jnp.zeros((3, 4, 4, 6, 16), dtype=jnp.float32)
+    first_of_each_window = np.zeros(constant.shape, dtype=np.float32)
+    first_of_each_window[:, ::2, ::2, ::2] = weights
+    _, grad = _pool_value_and_vjp(fast_max_pool, constant, 2, weights)
+    np.testing.assert_array_equal(grad, first_of_each_window)
+    binary = jnp.asarray(rng.integers(0, 2, size=constant.shape), dtype=jnp.float32)
+    for got, want in zip(_pool_value_and_vjp(fast_max_pool, binary, 2, weights),
+                         _pool_value_and_vjp(xla_max_pool, binary, 2, weights), strict=True):
+        np.testing.assert_array_equal(got, want)
