@@ -50,7 +50,8 @@ def share_cores(launcher) -> int | None:
 def main(config: DictConfig) -> float:
     hydra_config = HydraConfig.get()
     threads = share_cores(hydra_config.launcher)
-    from model.training import confusion_table, train_and_evaluate
+    from model.metrics import confusion_table
+    from model.training import train_and_evaluate
 
     workdir = hydra_config.runtime.output_dir
     if threads:

@@ -11,7 +11,7 @@ import statistics
 import time
 from pathlib import Path
 
-from pipeline.classify import Classifier
+from model.inference import Classifier
 from pipeline.io import read_cloud
 from pipeline.scene import process_scene
 

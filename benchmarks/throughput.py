@@ -15,7 +15,8 @@ from flax import nnx
 from omegaconf import DictConfig, OmegaConf
 
 from model import build_model
-from model.training import make_optimizer, predict_step, train_step
+from model.inference import predict_step
+from model.training import make_optimizer, train_step
 from shapes.dataset import DatasetSpec, generate
 from shapes.voxelize import VoxelSpec
 

@@ -24,10 +24,12 @@ from jax.sharding import NamedSharding, PartitionSpec
 
 from model import build_model
 from model import checkpoint as ckpt
+from model.figures import confusion_figure
+from model.inference import predict, versions
+from model.metrics import score
 from shapes import CLASSES, InputError
 from shapes.atomic import atomic_path
-from shapes.dataset import DATA_PACKAGES, SPLITS, DatasetSpec, load_split, write_dataset
-from shapes.dataset import versions as dataset_versions
+from shapes.dataset import SPLITS, DatasetSpec, load_split, write_dataset
 
 DEFAULT_TARGET = 0.85
 OPTIMIZERS = ("adam", "adamw", "sgd")
@@ -114,40 +116,6 @@ def train_step(model, optimizer, voxels, labels):
     (loss, logits), grads = nnx.value_and_grad(loss_fn, has_aux=True)(model, voxels, labels)
     optimizer.update(model, grads)
     return loss, (logits.argmax(-1) == labels).mean()
-
-
-@nnx.jit
-def predict_step(model, voxels):
-    return jax.nn.softmax(model(voxels))
-
-
-def predict(model, voxels: np.ndarray, batch_size: int, sharding=None) -> np.ndarray:
-    """Class probabilities (N x classes) in batches, the last one padded to a full batch."""
-    model.eval()
-    out = []
-    for start in range(0, len(voxels), batch_size):
-        batch = voxels[start:start + batch_size]
-        padded = np.concatenate([batch, np.zeros((batch_size - len(batch), *batch.shape[1:]),
-                                                 batch.dtype)])
-        device_batch = jax.device_put(padded, sharding) if sharding else padded
-        out.append(np.asarray(predict_step(model, device_batch))[:len(batch)])
-    return np.concatenate(out)
-
-
-def score(probabilities: np.ndarray, labels: np.ndarray) -> dict:
-    """Accuracy, mean cross-entropy and the confusion matrix (rows: true class)."""
-    predicted = probabilities.argmax(1)
-    confusion = np.zeros((probabilities.shape[1],) * 2, dtype=int)
-    np.add.at(confusion, (labels, predicted), 1)
-    picked = probabilities[np.arange(len(labels)), labels]
-    return {"accuracy": float((predicted == labels).mean()),
-            "loss": float(-np.log(np.clip(picked, 1e-12, 1)).mean()),
-            "confusion": confusion.tolist()}
-
-
-def versions() -> dict:
-    """Versions of Python and of the packages a training run depends on."""
-    return dataset_versions(("jax", "jaxlib", "flax", "optax", "orbax-checkpoint", *DATA_PACKAGES))
 
 
 @dataclass
@@ -340,31 +308,11 @@ def export(checkpoint_dir: Path, metrics_file: Path, target: Path) -> None:
     print(f"exported the best checkpoint to {target}", flush=True)
 
 
-def confusion_table(confusion, classes=CLASSES) -> str:
-    """The confusion matrix as aligned text, true classes down, predictions across."""
-    width = max(len(c) for c in classes) + 2
-    lines = ["true \\ predicted".ljust(width + 6) + "".join(c.rjust(width) for c in classes)]
-    for name, row in zip(classes, confusion, strict=True):
-        lines.append(name.ljust(width + 6) + "".join(str(v).rjust(width) for v in row))
-    return "\n".join(lines)
-
-
 def _log_final(writer, config, metrics):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     from tensorboardX.summary import hparams
 
-    confusion = np.array(metrics["confusion"])
-    figure, axes = plt.subplots(figsize=(4, 4))
-    axes.imshow(confusion, cmap="Blues")
-    for (i, j), value in np.ndenumerate(confusion):
-        axes.text(j, i, str(value), ha="center", va="center")
-    axes.set(xticks=range(len(CLASSES)), xticklabels=CLASSES, yticks=range(len(CLASSES)),
-             yticklabels=CLASSES, xlabel="predicted", ylabel="true", title="test confusion")
-    writer.add_figure("test/confusion", figure, metrics["steps"])
-    plt.close(figure)
+    writer.add_figure("test/confusion", confusion_figure(metrics["confusion"], "test"),
+                      metrics["steps"])  # add_figure closes it
     flat = {"model": config["model"]["name"], "optim": config["optim"]["name"],
             "learning_rate": float(config["optim"]["learning_rate"]),
             "batch_size": int(config["train"]["batch_size"]), "seed": int(config["seed"])}

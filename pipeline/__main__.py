@@ -15,7 +15,7 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, ListConfig, OmegaConf
 
-from pipeline.classify import Classifier
+from model.inference import Classifier
 from pipeline.io import SUFFIXES, merge, read_cloud
 from pipeline.scene import PipelineSpec, process_scene, write_outputs
 from shapes import InputError

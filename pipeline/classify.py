@@ -12,10 +12,8 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from model.training import predict
 from pipeline.segmentation import estimate_normals, region_growing
 from shapes import CLASSES
-from shapes.voxelize import VoxelSpec, voxelize
 
 UNKNOWN = "unknown"
 
@@ -59,32 +57,6 @@ class ObjectClass:
     iterations: int
     recovery: bool
     parts: list[Part] = field(default_factory=list)
-
-
-class Classifier:
-    """A trained model with the voxelizer settings it was trained with."""
-
-    def __init__(self, checkpoint="default", batch_size: int = 32, temperature: float = 1.0):
-        from model.checkpoint import load_classifier
-
-        self.model, self.record = load_classifier(checkpoint)
-        self.voxel = VoxelSpec(**{k: v for k, v in self.record["dataset"]["voxel"].items()})
-        self.batch_size = batch_size
-        self.temperature = temperature
-
-    def __call__(self, clouds: list[np.ndarray]) -> np.ndarray:
-        """Class probabilities of point clouds already in the "up" frame (N x classes)."""
-        return self.grids(np.stack([voxelize(points, self.voxel) for points in clouds]))
-
-    def grids(self, voxels: np.ndarray) -> np.ndarray:
-        """Class probabilities of occupancy grids, softened by the temperature (softmax of the
-        logits / T: 1 leaves them as trained, > 1 makes them less confident)."""
-        probabilities = predict(self.model, voxels, self.batch_size)
-        if self.temperature == 1.0:
-            return probabilities
-        scaled = np.log(np.maximum(probabilities, 1e-30)) / self.temperature
-        scaled = np.exp(scaled - scaled.max(axis=1, keepdims=True))
-        return scaled / scaled.sum(axis=1, keepdims=True)
 
 
 def up_frame(up: np.ndarray) -> np.ndarray:

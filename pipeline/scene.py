@@ -1,7 +1,10 @@
 """One scene through the whole chain: segmentation, classification, reconstruction, grasping.
 
-`process_scene` returns the scene's result (what `result.json` holds) and the arrays the figures
-are drawn from; `write_outputs` writes result.json, PLY files and a PNG preview.
+The stages are exposed so that callers (the evaluation) reuse what they have already computed:
+`segment` downsamples and segments a cloud, `process_segmented` classifies, fits and grasps each
+object of a segmented scene; `process_scene` chains them. Each returns the scene's result (what
+`result.json` holds) and the arrays the figures are drawn from; `write_outputs` writes
+result.json, PLY files and a PNG preview.
 """
 
 import json
@@ -10,11 +13,11 @@ from dataclasses import asdict, dataclass, field, fields
 
 import numpy as np
 
-from pipeline.classify import UNKNOWN, PartSpec, classify_object
+from pipeline.classify import UNKNOWN, PartSpec, classify_object, up_frame
 from pipeline.grasping import Gripper, best_grasp
 from pipeline.io import Cloud, voxel_downsample, write_ply
 from pipeline.reconstruction import fit_primitive
-from pipeline.segmentation import SceneSpec, segment_scene
+from pipeline.segmentation import SceneSegments, SceneSpec, segment_scene
 from shapes import InputError
 from shapes.atomic import atomic_path
 from shapes.kinds import RECOVERY_KIND
@@ -41,24 +44,53 @@ class PipelineSpec:
         return cls(float(config.get("voxel_size", cls.voxel_size)), **values)
 
 
-def process_scene(cloud: Cloud, classifier, spec: PipelineSpec = PipelineSpec(),
-                  downsample: bool = True) -> tuple[dict, dict]:
-    """The scene's result and, for the figures, {"points", "object_of" (per point of the
-    downsampled cloud, -1: none), "background", "primitives"}. downsample=False: the cloud is
-    already downsampled."""
-    timings, tick = {}, time.perf_counter()
-    down = voxel_downsample(cloud, spec.voxel_size) if downsample else cloud
-    timings["downsample"] = time.perf_counter() - tick
+@dataclass(frozen=True)
+class SegmentedScene:
+    """A scene after the chain's first two stages: downsampled, then segmented."""
+
+    cloud: Cloud  # the downsampled cloud
+    segments: SceneSegments
+    n_points: int  # of the cloud given to `segment`
+    timings: dict
+
+
+def downsample(cloud: Cloud, spec: PipelineSpec) -> Cloud:
+    """Stage 1: the voxel grid filter at spec.voxel_size (fields kept)."""
+    return voxel_downsample(cloud, spec.voxel_size)
+
+
+def segment(cloud: Cloud, spec: PipelineSpec, downsampled: bool = False) -> SegmentedScene:
+    """Stages 1-2: downsample (unless `cloud` is `downsampled` already) and segment the scene."""
+    tick = time.perf_counter()
+    down = cloud if downsampled else downsample(cloud, spec)
+    timings = {"downsample": time.perf_counter() - tick}
     tick = time.perf_counter()
     segments = segment_scene(down.points, spec.scene, cloud.viewpoint)
     timings["segmentation"] = time.perf_counter() - tick
+    return SegmentedScene(down, segments, len(cloud), timings)
+
+
+def process_scene(cloud: Cloud, classifier, spec: PipelineSpec = PipelineSpec()) -> tuple[
+        dict, dict]:
+    """The whole chain on a cloud as read; see `process_segmented`."""
+    return process_segmented(segment(cloud, spec), classifier, spec)
+
+
+def process_segmented(scene: SegmentedScene, classifier,
+                      spec: PipelineSpec = PipelineSpec()) -> tuple[dict, dict]:
+    """Stages 3-5 on a segmented scene: each object classified, its primitive fitted, its grasp.
+
+    Returns the scene's result and, for the figures, {"points", "object_of" (per point of the
+    downsampled cloud, -1: none), "background", "primitives"}.
+    """
+    down, segments = scene.cloud, scene.segments
     objects, object_of, primitives = [], np.full(len(down), -1), []
     times = {"classification": 0.0, "reconstruction": 0.0, "grasping": 0.0}
     for number, index in enumerate(segments.objects):
         object_of[index] = number
         points = down.points[index]
         tick = time.perf_counter()
-        decision = classify_object(points, segments.up, classifier, spec.parts, cloud.viewpoint)
+        decision = classify_object(points, segments.up, classifier, spec.parts, down.viewpoint)
         times["classification"] += time.perf_counter() - tick
         tick = time.perf_counter()
         kind = RECOVERY_KIND if decision.label == UNKNOWN else decision.label
@@ -86,8 +118,8 @@ def process_scene(cloud: Cloud, classifier, spec: PipelineSpec = PipelineSpec(),
             "grasp": None if grasp is None else {"points": grasp.points.tolist(),
                                                  "width": grasp.width, "score": grasp.score},
         })
-    timings |= times
-    result = {"source": cloud.source, "n_points": len(cloud), "n_downsampled": len(down),
+    timings = scene.timings | times
+    result = {"source": down.source, "n_points": scene.n_points, "n_downsampled": len(down),
               "up": segments.up.tolist(), "background": {"n_points": len(segments.background)},
               "objects": objects, "timings_s": {k: round(v, 4) for k, v in timings.items()},
               "spec": asdict(spec)}
@@ -137,8 +169,7 @@ def _palette(count: int) -> np.ndarray:
 
 def _preview(path, result, points, object_of, palette) -> None:
     """The scene seen from above its support plane, objects coloured, grasps as lines."""
-    from pipeline.classify import up_frame
-    from pipeline.report import pyplot, save_figure
+    from model.figures import pyplot, save_figure
 
     plt = pyplot()
     rotation = up_frame(np.array(result["up"]))

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from model import checkpoint as ckpt
-from model.training import predict, score
+from model.inference import predict
+from model.metrics import score
 from shapes import CLASSES
 from shapes.dataset import DatasetSpec, generate
 

@@ -7,7 +7,8 @@ from omegaconf import OmegaConf
 
 from model import checkpoint as ckpt
 from model import training
-from model.training import augment, make_optimizer, score, train_and_evaluate
+from model.metrics import score
+from model.training import augment, make_optimizer, train_and_evaluate
 from shapes import InputError
 from tests.helpers import REPO
 

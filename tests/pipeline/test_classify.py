@@ -1,7 +1,8 @@
 import numpy as np
 import pytest
 
-from pipeline.classify import UNKNOWN, Classifier, PartSpec, classify_object, up_frame
+from model.inference import Classifier
+from pipeline.classify import UNKNOWN, PartSpec, classify_object, up_frame
 from shapes.dataset import DatasetSpec, render_shape
 
 

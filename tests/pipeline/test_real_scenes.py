@@ -3,8 +3,10 @@
 import numpy as np
 import pytest
 
-from pipeline.classify import Classifier, up_frame
-from pipeline.evaluation import match, object_points, read_manifest
+from evaluation.labels import object_points, read_manifest
+from evaluation.metrics import match
+from model.inference import Classifier
+from pipeline.classify import up_frame
 from pipeline.io import read_cloud, voxel_downsample
 from pipeline.segmentation import segment_scene
 from shapes import CLASSES

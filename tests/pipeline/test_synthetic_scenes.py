@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from pipeline.classify import Classifier, classify_object
+from model.inference import Classifier
+from pipeline.classify import classify_object
 from pipeline.grasping import Gripper, best_grasp
 from pipeline.io import Cloud, voxel_downsample
 from pipeline.reconstruction import fit_primitive

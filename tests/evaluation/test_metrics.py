@@ -3,17 +3,8 @@
 import numpy as np
 import pytest
 
-from pipeline.evaluation import (
-    calibration,
-    camera_up,
-    confusion,
-    fit_temperature,
-    match,
-    object_points,
-    parse_labels,
-    per_class,
-    read_manifest,
-)
+from evaluation.labels import camera_up, object_points, parse_labels, read_manifest
+from evaluation.metrics import calibration, confusion, fit_temperature, match, per_class
 from pipeline.io import Cloud
 from shapes import InputError
 

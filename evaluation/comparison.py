@@ -2,7 +2,8 @@
 
 A sweep folder is what `python train.py -m ...` writes: one sub-folder per job with its
 `.hydra/overrides.yaml`, and, when the job finished, `metrics.json` and `checkpoints/best`. A job
-that failed or left no checkpoint is a row with its status, never dropped.
+that failed or left no checkpoint is a row with its status, never dropped. `compare` (what
+`python evaluate.py sweep=DIR` does) writes the comparison's tables, figures and report.
 """
 
 from pathlib import Path
@@ -10,6 +11,11 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from evaluation import report
+from evaluation.harness import SceneCache, classify_objects, config_paths, progress
+from evaluation.labels import OTHER, read_manifest
+from model.inference import Classifier
+from pipeline.scene import PipelineSpec
 from shapes import InputError
 
 METRICS = ("val_accuracy", "test_accuracy", "time_to_target_s", "train_samples_per_s", "wall_s")
@@ -67,7 +73,7 @@ def grouped(rows: list[dict], key: str, metric: str = "test_accuracy") -> list[t
 
 
 def plot_grouped(path, rows: list[dict], key: str, metric: str = "test_accuracy") -> None:
-    from pipeline.report import pyplot, save_figure
+    from model.figures import pyplot, save_figure
 
     plt = pyplot()
     groups = grouped(rows, key, metric)
@@ -101,3 +107,37 @@ def _last_error(job: Path) -> str:
             if lines:
                 return f": {lines[-1][:200]}"
     return ""
+
+
+def compare(config, run: Path) -> list[dict]:
+    """A sweep's runs side by side; with real=, each finished run's accuracy on the real
+    objects (oracle segmentation)."""
+    rows = sweep_runs(config.sweep)
+    spec = PipelineSpec.from_config(config)
+    manifests = config_paths(config.real)
+    objects = [o for m in manifests for o in read_manifest(m)[0]]
+    cache = SceneCache(spec, config.camera_pitch_deg)
+    for row in rows:
+        if objects and row["status"] == "ok":
+            classifier = Classifier(Path(config.sweep) / row["run"])
+            found, _ = classify_objects(objects, classifier, cache, progress("object"))
+            four = [r for r in found if r["true"] != OTHER]
+            row["real_accuracy"] = float(np.mean([r["pred"] == r["true"] for r in four]))
+    keys = varying_keys(rows)
+    columns = ["run", "status", *keys, "val_accuracy", "test_accuracy", "time_to_target_s",
+               "train_samples_per_s", "wall_s", *(["real_accuracy"] if objects else [])]
+    report.write_csv(run / "comparison.csv", rows, columns)
+    table = report.markdown_table(columns, [[r.get(c, "") for c in columns] for r in rows])
+    report.write_text(run / "comparison.md", table)
+    lines = [f"# Sweep {config.sweep}\n", f"{len(rows)} runs, "
+             f"{sum(r['status'] == 'ok' for r in rows)} finished.\n", table]
+    for key in (k for k in keys if k != "seed"):
+        if grouped(rows, key):
+            plot_grouped(run / f"by_{key}.png", rows, key)
+            lines.append(f"![test accuracy by {key}](by_{key}.png)\n")
+    for row in rows:
+        if row.get("confusion"):
+            lines += [f"## Run {row['run']}: {row['overrides']}\n",
+                      report.confusion_markdown(row["confusion"])]
+    report.write_text(run / "report.md", "\n".join(lines))
+    return rows

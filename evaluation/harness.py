@@ -1,0 +1,289 @@
+"""The evaluation's runs: a classifier and the scene pipeline scored against labelled data.
+
+`evaluate(config, run)` (what `python evaluate.py` does) scores synthetic test splits, real objects
+cut out by their labels (oracle segmentation, through the pipeline's confidence loop) and whole
+scenes end to end, and writes the report. Scenes go through the pipeline's own stages
+(`pipeline.scene.segment`, `process_segmented`), each cloud read, downsampled and segmented once.
+"""
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from evaluation import report
+from evaluation.labels import (
+    OTHER,
+    LabelledObject,
+    camera_up,
+    object_points,
+    parse_labels,
+    read_manifest,
+)
+from evaluation.metrics import (
+    calibration,
+    fit_temperature,
+    match,
+    object_metrics,
+    scene_metrics,
+    summary,
+)
+from model.inference import Classifier, versions
+from pipeline.classify import classify_object, up_frame
+from pipeline.io import Cloud, read_cloud
+from pipeline.scene import PipelineSpec, SegmentedScene, downsample, process_segmented, segment
+from shapes import CLASSES, InputError
+from shapes.dataset import load_split
+
+
+class SceneCache:
+    """Clouds read and downsampled once, as the pipeline does, and each scene segmented once."""
+
+    def __init__(self, spec: PipelineSpec, camera_pitch_deg: float = 45.0):
+        self.spec, self.camera_up = spec, camera_up(camera_pitch_deg)
+        self._clouds: dict = {}
+        self._segmented: dict = {}
+
+    def cloud(self, path) -> Cloud:
+        if path not in self._clouds:
+            self._clouds[path] = downsample(read_cloud(path), self.spec)
+        return self._clouds[path]
+
+    def segmented(self, key, cloud: Cloud) -> SegmentedScene:
+        """The downsampled `cloud` segmented (once per `key`); InputError where it has no
+        support surface."""
+        if key not in self._segmented:
+            try:
+                self._segmented[key] = segment(cloud, self.spec, downsampled=True)
+            except InputError as error:
+                self._segmented[key] = error
+        found = self._segmented[key]
+        if isinstance(found, InputError):
+            raise found
+        return found
+
+    def up(self, path, labels: tuple[int, int] | None) -> tuple[np.ndarray, str]:
+        """The support plane's normal and "plane", or the camera's up and "camera" when the
+        cloud has no support plane or the object is the whole cloud (labels None: a single
+        object cut out of its scene)."""
+        if labels is None:
+            return self.camera_up, "camera"
+        try:
+            return self.segmented(path, self.cloud(path)).segments.up, "plane"
+        except InputError:
+            return self.camera_up, "camera"
+
+
+def config_paths(value) -> list[Path]:
+    """A config value that is a path, a list of paths or null, as a list."""
+    from omegaconf import ListConfig
+
+    if value is None:
+        return []
+    if isinstance(value, list | tuple | ListConfig):
+        return [Path(v) for v in value]
+    return [Path(value)]
+
+
+def progress(unit):
+    """A progress bar over items, shown on a terminal only."""
+    import sys
+
+    from tqdm import tqdm
+
+    return lambda items: tqdm(items, unit=unit, disable=not sys.stderr.isatty())
+
+
+def calibrate(classifier: Classifier, size: int) -> dict:
+    """Fit the classifier's temperature on its recipe's validation split."""
+    split = recipe_split(classifier.record, "val", size)
+    raw = classifier.grids(split.voxels)
+    classifier.temperature = fit_temperature(np.log(np.maximum(raw, 1e-30)), split.labels)
+    return {"temperature": classifier.temperature, "n": len(split.labels),
+            "ece_before": calibration(raw, split.labels)["ece"],
+            "ece_after": calibration(classifier.grids(split.voxels), split.labels)["ece"]}
+
+
+def score_splits(classifier: Classifier, paths: list[Path], size: int) -> dict:
+    """Synthetic test splits (files, or the recipe's own test split when none is given)."""
+    if paths:
+        loaded = []
+        for path in paths:
+            if path.suffix != ".npz":
+                raise InputError(f"test={path}: expected a split file DIR/SPLIT.npz")
+            voxels, labels, classes = load_split(path.parent, path.stem)
+            if tuple(classes) != CLASSES:
+                raise InputError(f"{path}: classes {classes} differ from {CLASSES}")
+            loaded.append((voxels, labels))
+        voxels = np.concatenate([v for v, _ in loaded])
+        labels = np.concatenate([lab for _, lab in loaded])
+        sources = [str(p) for p in paths]
+    else:
+        split = recipe_split(classifier.record, "test", size)
+        voxels, labels, sources = split.voxels, split.labels, ["generated: the recipe's test"]
+    probabilities = classifier.grids(voxels)
+    true = [CLASSES[i] for i in labels]
+    predicted = [CLASSES[i] for i in probabilities.argmax(axis=1)]
+    return summary(true, predicted, probabilities) | {"sources": sources}
+
+
+def classify_objects(objects: list[LabelledObject], classifier, cache: SceneCache,
+                     progress=None) -> tuple[list[dict], list[str]]:
+    """Oracle segmentation: each object's points cut out by its labels, in its scene's "up"
+    frame, through the pipeline's confidence loop. One row per object, one message per object
+    that could not be read."""
+    rows, problems = [], []
+    for item in progress(objects) if progress else objects:
+        try:
+            cloud = cache.cloud(item.cloud)
+            index = object_points(cloud, item.labels)
+            if len(index) < 2:
+                raise InputError(f"{item.cloud}: {len(index)} point in labels {item.labels_text}")
+            up, up_from = cache.up(item.cloud, item.labels)
+            decision = classify_object(cloud.points[index], up, classifier, cache.spec.parts,
+                                       cloud.viewpoint)
+        except InputError as error:
+            problems.append(f"{item.cloud.name} {item.labels_text}: {error}")
+            continue
+        rows.append({"cloud": str(item.cloud), "labels": item.labels_text, "true": item.kind,
+                     "pred": decision.label, "confidence": decision.confidence,
+                     **dict(zip(CLASSES, map(float, decision.probabilities), strict=True)),
+                     "iterations": decision.iterations, "recovery": decision.recovery,
+                     "n_points": len(index), "up": up_from, "note": item.note})
+    return rows, problems
+
+
+@dataclass
+class LabelledScene:
+    """A downsampled cloud with its labelled objects: (class, indices into the cloud) each; `key`
+    names it in the SceneCache."""
+
+    name: str
+    key: object
+    cloud: Cloud
+    objects: list[tuple[str, np.ndarray]]
+
+
+def labelled_scenes(objects: list[LabelledObject], cache: SceneCache) -> tuple[
+        list[LabelledScene], list[str]]:
+    """The manifest's scene clouds (those with LO-HI labels), each with its objects."""
+    by_cloud: dict[Path, list[LabelledObject]] = {}
+    for item in objects:
+        if item.labels is not None:
+            by_cloud.setdefault(item.cloud, []).append(item)
+    scenes, problems = [], []
+    for path, items in by_cloud.items():
+        try:
+            cloud = cache.cloud(path)
+        except InputError as error:
+            problems.append(f"{path.name}: {error}")
+            continue
+        truths = []
+        for item in items:
+            try:
+                truths.append((item.kind, object_points(cloud, item.labels)))
+            except InputError as error:
+                problems.append(f"{path.name} {item.labels_text}: {error}")
+        scenes.append(LabelledScene(path.name, path, cloud, truths))
+    return scenes, problems
+
+
+def evaluate_scenes(scenes: list[LabelledScene], classifier, cache: SceneCache,
+                    progress=None) -> tuple[list[dict], list[dict], list[str]]:
+    """Each scene end to end through the pipeline, its objects matched to the labelled ones.
+
+    Rows per labelled object (found, IoU, predicted class) and per scene (clusters, matched,
+    over- and under-segmented), and one message per scene the pipeline rejected.
+    """
+    object_rows, scene_rows, problems = [], [], []
+    for scene in progress(scenes) if progress else scenes:
+        try:
+            result, arrays = process_segmented(cache.segmented(scene.key, scene.cloud),
+                                               classifier, cache.spec)
+        except InputError as error:
+            problems.append(f"{scene.name}: {error}")
+            continue
+        found = [np.flatnonzero(arrays["object_of"] == o["id"]) for o in result["objects"]]
+        matching = match(found, [index for _, index in scene.objects])
+        for (kind, index), cluster, iou in zip(scene.objects, matching.found_of, matching.iou,
+                                               strict=True):
+            item = result["objects"][cluster] if cluster >= 0 else None
+            object_rows.append({"scene": scene.name, "true": kind, "n_points": len(index),
+                                "found": bool(cluster >= 0), "iou": float(iou),
+                                "pred": item["class"] if item else "",
+                                "confidence": item["confidence"] if item else float("nan")})
+        scene_rows.append({"scene": scene.name, "objects": len(scene.objects),
+                           "clusters": len(found), "matched": int((matching.found_of >= 0).sum()),
+                           "over": matching.over, "under": matching.under,
+                           "seconds": sum(result["timings_s"].values())})
+    return object_rows, scene_rows, problems
+
+
+def recipe_split(record: dict, split: str, size: int):
+    """`size` shapes of a split of the dataset recipe a checkpoint was trained on (the training
+    split never: the splits are disjoint random streams)."""
+    from shapes.dataset import DatasetSpec, generate
+
+    if split == "train":
+        raise InputError("evaluating on the training split would not measure anything")
+    spec = DatasetSpec.from_config(record["dataset"] | {"splits": {split: size}})
+    return generate(spec)[split]
+
+
+def synthetic_scenes(count: int, seed: int, spec: PipelineSpec) -> list[LabelledScene]:
+    """Generated scenes (shapes.scenes) with their objects as labelled ones."""
+    from shapes.scenes import make_scene
+
+    scenes = []
+    for number in range(count):
+        scene = make_scene(np.random.default_rng([seed, number]))
+        cloud = downsample(Cloud(scene.points, {"object_id": scene.object_id},
+                                 scene.cameras.mean(axis=0), f"scene{number}"), spec)
+        ids = cloud.fields["object_id"]
+        scenes.append(LabelledScene(f"scene{number}", ("generated", seed, number), cloud, [
+            (p.kind, np.flatnonzero(ids == k)) for k, p in enumerate(scene.primitives, start=1)]))
+    return scenes
+
+
+def evaluate(config, run: Path) -> dict:
+    """What `configs/evaluate.yaml` asks for: the metrics, the report written into `run`."""
+    spec = PipelineSpec.from_config(config)
+    classifier = Classifier(config.checkpoint)
+    metrics = {"checkpoint": str(config.checkpoint), "versions": versions(),
+               "seed": config.synthetic.seed}
+    if config.calibrate:
+        metrics["calibration"] = calibrate(classifier, config.calibration_size)
+    tests, manifests = config_paths(config.test), config_paths(config.real)
+    generated = not tests and not manifests
+    if tests or generated:
+        metrics["test"] = score_splits(classifier, tests, config.synthetic.test_size)
+    cache = SceneCache(spec, config.camera_pitch_deg)
+    object_rows, problems, scenes = [], [], []
+    for manifest in manifests:
+        objects, bad_rows = read_manifest(manifest)
+        rows, unread = classify_objects(objects, classifier, cache, progress("object"))
+        found, unread_scenes = labelled_scenes(objects, cache)
+        object_rows += rows
+        scenes += found
+        problems += bad_rows + unread + unread_scenes
+    if manifests:
+        metrics["objects"] = object_metrics(object_rows)
+    if generated:
+        scenes = synthetic_scenes(config.synthetic.scenes, config.synthetic.seed, spec)
+    scene_object_rows, scene_rows, rejected = evaluate_scenes(scenes, classifier, cache,
+                                                              progress("scene"))
+    problems += rejected
+    if scenes:
+        metrics["scenes"] = scene_metrics(scene_object_rows, scene_rows)
+    metrics["problems"] = problems
+    wrong = [r for r in object_rows if r["true"] != OTHER and r["pred"] != r["true"]]
+    pictures = []
+    for row in wrong[:config.wrong_examples]:
+        cloud, labels = cache.cloud(Path(row["cloud"])), parse_labels(row["labels"])
+        up, _ = cache.up(Path(row["cloud"]), labels)
+        points = cloud.points[object_points(cloud, labels)] @ up_frame(up).T
+        pictures.append((f"{Path(row['cloud']).stem} {row['labels']}: {row['true']} -> "
+                         f"{row['pred']} ({row['confidence']:.2f})", points))
+    report.write_report(run, config, metrics, object_rows, scene_object_rows, scene_rows, problems,
+                 pictures)
+    return metrics

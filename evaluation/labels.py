@@ -1,0 +1,89 @@
+"""Labelled objects: manifests, the objects' points in their clouds, and "up" without a plane.
+
+A manifest (the format of `../shared/real/README.md`: `cloud,labels,class,note`) names labelled
+objects: the points of a cloud whose per-point `label` lies in LO..HI, or `all` of its points.
+"""
+
+import csv
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from shapes import CLASSES, InputError
+
+OTHER = "other"
+LABELS = (*CLASSES, OTHER)
+
+
+@dataclass(frozen=True)
+class LabelledObject:
+    """One manifest row: `labels` None means every point of the cloud."""
+
+    cloud: Path
+    labels: tuple[int, int] | None
+    kind: str
+    note: str = ""
+
+    @property
+    def labels_text(self) -> str:
+        return "all" if self.labels is None else f"{self.labels[0]}-{self.labels[1]}"
+
+
+def parse_labels(text: str) -> tuple[int, int] | None:
+    """`all` -> None; `LO-HI` -> (LO, HI) with 0 <= LO <= HI."""
+    text = text.strip()
+    if text == "all":
+        return None
+    low, sep, high = text.partition("-")
+    if not sep or not low.isdigit() or not high.isdigit() or int(low) > int(high):
+        raise InputError(f"labels must be 'all' or LO-HI with LO <= HI, got {text!r}")
+    return int(low), int(high)
+
+
+def read_manifest(path) -> tuple[list[LabelledObject], list[str]]:
+    """The manifest's objects (cloud paths relative to its folder) and one message per bad row."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"manifest {path} does not exist")
+    with open(path, newline="") as file:
+        reader = csv.DictReader(file)
+        missing = {"cloud", "labels", "class"} - set(reader.fieldnames or ())
+        if missing:
+            raise InputError(f"{path}: no column {', '.join(sorted(missing))} "
+                             "(expected cloud,labels,class,note)")
+        objects, problems = [], []
+        for line, row in enumerate(reader, start=2):
+            try:
+                if not (row["cloud"] or "").strip():
+                    raise InputError("empty cloud")
+                kind = (row["class"] or "").strip()
+                if kind not in LABELS:
+                    raise InputError(f"unknown class {kind!r} (known: {', '.join(LABELS)})")
+                objects.append(LabelledObject(path.parent / row["cloud"].strip(),
+                                              parse_labels(row["labels"] or ""), kind,
+                                              (row.get("note") or "").strip()))
+            except InputError as error:
+                problems.append(f"{path}:{line}: {error}")
+    return objects, problems
+
+
+def object_points(cloud, labels: tuple[int, int] | None) -> np.ndarray:
+    """Indices of the cloud's points that make the object."""
+    if labels is None:
+        return np.arange(len(cloud))
+    if "label" not in cloud.fields:
+        raise InputError(f"{cloud.source}: no per-point 'label' field for labels "
+                         f"{labels[0]}-{labels[1]}")
+    label = cloud.fields["label"]
+    index = np.flatnonzero((label >= labels[0]) & (label <= labels[1]))
+    if len(index) == 0:
+        raise InputError(f"{cloud.source}: no point has a label in {labels[0]}-{labels[1]}")
+    return index
+
+
+def camera_up(pitch_deg: float) -> np.ndarray:
+    """"Up" in a depth camera's optical frame (x right, y down, z forward) when the camera looks
+    down by `pitch_deg`: the rule for clouds without a support plane."""
+    pitch = np.radians(pitch_deg)
+    return np.array([0.0, -np.cos(pitch), -np.sin(pitch)])

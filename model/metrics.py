@@ -1,0 +1,36 @@
+"""Scores of class predictions: the confusion matrix, accuracy and loss, and the matrix as text.
+
+The one confusion matrix of the project (rows: true class, columns: predicted); training,
+evaluation and the reports all take it from here.
+"""
+
+import numpy as np
+
+from shapes import CLASSES
+
+
+def confusion_matrix(true: np.ndarray, predicted: np.ndarray, n_classes: int) -> np.ndarray:
+    """Counts of (true, predicted) label pairs; labels outside 0..n_classes-1 are left out."""
+    true, predicted = np.asarray(true, int), np.asarray(predicted, int)
+    known = (true >= 0) & (true < n_classes) & (predicted >= 0) & (predicted < n_classes)
+    matrix = np.zeros((n_classes, n_classes), dtype=int)
+    np.add.at(matrix, (true[known], predicted[known]), 1)
+    return matrix
+
+
+def score(probabilities: np.ndarray, labels: np.ndarray) -> dict:
+    """Accuracy, mean cross-entropy and the confusion matrix of class probabilities."""
+    predicted = probabilities.argmax(1)
+    picked = probabilities[np.arange(len(labels)), labels]
+    return {"accuracy": float((predicted == labels).mean()),
+            "loss": float(-np.log(np.clip(picked, 1e-12, 1)).mean()),
+            "confusion": confusion_matrix(labels, predicted, probabilities.shape[1]).tolist()}
+
+
+def confusion_table(confusion, classes=CLASSES) -> str:
+    """The confusion matrix as aligned text, true classes down, predictions across."""
+    width = max(len(c) for c in classes) + 2
+    lines = ["true \\ predicted".ljust(width + 6) + "".join(c.rjust(width) for c in classes)]
+    for name, row in zip(classes, confusion, strict=True):
+        lines.append(name.ljust(width + 6) + "".join(str(v).rjust(width) for v in row))
+    return "\n".join(lines)
