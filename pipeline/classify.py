@@ -13,6 +13,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from model.training import predict
+from pipeline import checks
 from pipeline.segmentation import estimate_normals, region_growing
 from shapes import CLASSES
 from shapes.voxelize import VoxelSpec, voxelize
@@ -32,6 +33,15 @@ class PartSpec:
     confidence: float = 0.7
     iterations: int = 3
     reduction: float = 0.2
+
+    def __post_init__(self):
+        checks.positive("normal_radius", self.normal_radius)
+        checks.positive("curvature", self.curvature)
+        checks.angle("smoothness_deg", self.smoothness_deg)
+        for name in ("neighbours", "min_part", "iterations"):
+            checks.count(name, getattr(self, name))
+        checks.fraction("confidence", self.confidence)
+        checks.fraction("reduction", self.reduction)
 
 
 @dataclass

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pipeline import checks
 from shapes.primitives import Primitive
 
 MAX_TILT_DEG = 30.0
@@ -27,6 +28,12 @@ class Gripper:
     min_width: float = 0.005
     max_width: float = 0.15
     friction: float = 0.5
+
+    def __post_init__(self):
+        checks.positive("min_width", self.min_width)
+        checks.number("max_width", self.max_width)
+        checks.ordered("min_width", self.min_width, "max_width", self.max_width)
+        checks.positive("friction", self.friction)
 
 
 @dataclass(frozen=True)

@@ -10,6 +10,7 @@ from dataclasses import asdict, dataclass, field, fields
 
 import numpy as np
 
+from pipeline import checks
 from pipeline.classify import UNKNOWN, PartSpec, classify_object
 from pipeline.grasping import Gripper, best_grasp
 from pipeline.io import Cloud, voxel_downsample, write_ply
@@ -26,9 +27,13 @@ class PipelineSpec:
     parts: PartSpec = field(default_factory=PartSpec)
     gripper: Gripper = field(default_factory=Gripper)
 
+    def __post_init__(self):
+        checks.positive("voxel_size", self.voxel_size)
+
     @classmethod
     def from_config(cls, config) -> "PipelineSpec":
-        """From a config with voxel_size, scene, parts and gripper (configs/pipeline.yaml)."""
+        """From a config with voxel_size, scene, parts and gripper (configs/pipeline.yaml); a
+        wrong value raises InputError naming it as the config does (`scene.tolerance`)."""
         groups = {"scene": SceneSpec, "parts": PartSpec, "gripper": Gripper}
         values = {}
         for name, kind in groups.items():
@@ -36,8 +41,11 @@ class PipelineSpec:
             unknown = set(given) - {f.name for f in fields(kind)}
             if unknown:
                 raise InputError(f"unknown {name} parameter(s): {', '.join(sorted(unknown))}")
-            values[name] = kind(**given)
-        return cls(float(config.get("voxel_size", cls.voxel_size)), **values)
+            try:
+                values[name] = kind(**given)
+            except InputError as error:
+                raise InputError(f"{name}.{error}") from None
+        return cls(config.get("voxel_size", cls.voxel_size), **values)
 
 
 def process_scene(cloud: Cloud, classifier, spec: PipelineSpec = PipelineSpec(),

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pipeline import checks
 from shapes import InputError
 
 
@@ -170,6 +171,23 @@ class SceneSpec:
     split_smoothness_deg: float = 10.0
     split_curvature: float = 0.05
     concave_deg: float = 10.0
+
+    def __post_init__(self):
+        for name in ("normal_radius", "don_radius", "tolerance", "split_curvature"):
+            checks.positive(name, getattr(self, name))
+        checks.ordered("normal_radius", self.normal_radius, "don_radius", self.don_radius,
+                       strict=True)
+        checks.non_negative("margin", self.margin)
+        for name in ("don_max", "aligned"):
+            checks.fraction(name, getattr(self, name))
+        for name in ("aligned_deg", "split_smoothness_deg", "concave_deg"):
+            checks.angle(name, getattr(self, name))
+        checks.count("min_background", self.min_background)
+        checks.count("min_object", self.min_object)
+        if self.max_object is not None:
+            checks.count("max_object", self.max_object)
+            checks.ordered("min_object", self.min_object, "max_object", self.max_object)
+        checks.flag("split", self.split)
 
 
 @dataclass(frozen=True)

@@ -1,4 +1,5 @@
-"""Helpers for tests that run the project's command-line entry points."""
+"""Helpers for tests that run the project's command-line entry points or compose their
+configs."""
 
 import os
 import subprocess
@@ -16,6 +17,16 @@ def run_module(module: str, *args: str, cwd: Path, env=None) -> subprocess.Compl
 def run_script(script: Path, *args: str, cwd: Path, env=None) -> subprocess.CompletedProcess:
     """`python script args...` with this repository importable, output captured."""
     return _run([str(script), *args], cwd, env)
+
+
+def pipeline_spec(*overrides: str):
+    """The PipelineSpec `python -m pipeline` builds from configs/pipeline.yaml and overrides."""
+    from hydra import compose, initialize_config_dir
+
+    from pipeline.scene import PipelineSpec
+
+    with initialize_config_dir(str(REPO / "configs"), version_base="1.3"):
+        return PipelineSpec.from_config(compose("pipeline", overrides=list(overrides)))
 
 
 def _run(args, cwd, env) -> subprocess.CompletedProcess:

@@ -9,6 +9,7 @@ from pipeline.io import Cloud, voxel_downsample
 from pipeline.reconstruction import fit_primitive
 from pipeline.segmentation import segment_scene
 from shapes.scenes import SceneSpec, make_scene
+from tests.helpers import pipeline_spec
 
 
 @pytest.fixture(scope="module")
@@ -59,20 +60,10 @@ def test_objects_are_classified_fitted_and_gripped(segmented):
     assert np.median(centre_errors) < 0.15
 
 
-def _pipeline_spec(*overrides):
-    from hydra import compose, initialize_config_dir
-
-    from pipeline.scene import PipelineSpec
-    from tests.helpers import REPO
-
-    with initialize_config_dir(str(REPO / "configs"), version_base="1.3"):
-        return PipelineSpec.from_config(compose("pipeline", overrides=list(overrides)))
-
-
 def test_the_laser_preset_segments_a_scene_at_the_thesis_scale():
     # The same kind of scene 2.5 times larger (objects 15-50 cm on a sand-like floor).
     scene = make_scene(np.random.default_rng(7), SceneSpec(objects=3, bumps=0.004))
-    laser = _pipeline_spec("sensor=laser")
+    laser = pipeline_spec("sensor=laser")
     assert laser.voxel_size == 0.01 and laser.scene.aligned_deg == 20.0
     cloud = voxel_downsample(Cloud(scene.points * 2.5, {"object_id": scene.object_id}),
                              laser.voxel_size)
@@ -80,10 +71,3 @@ def test_the_laser_preset_segments_a_scene_at_the_thesis_scale():
     ious = [_match(cloud, segments, number)[1] for number in (1, 2, 3)]
     assert min(ious) >= 0.8, ious
 
-
-def test_pipeline_parameters_are_checked_by_name():
-    from shapes import InputError
-
-    assert _pipeline_spec().scene.normal_radius == 0.01  # the Kinect preset by default
-    with pytest.raises(InputError, match=r"unknown scene parameter.*radius_typo"):
-        _pipeline_spec("+scene.radius_typo=1")
