@@ -5,10 +5,17 @@
 PATH is a cloud file, a folder (each cloud file one scene) or a list `[a.pcd,b.pcd]`; with
 `merge=true` a list is several views of one scene. Each scene's result.json, PLY files and PNG
 preview go to RUN/SCENE/. A bad scene gets its reason in its result.json; the run goes on.
+
+SCENE is the file's stem (merged views: the stems joined by `+`), with every character but
+letters, digits and `._+-` replaced by `_`, leading dots dropped (never `.`, `..` or hidden) and
+`scene` when nothing is left. Scenes of one run whose names collide (`s.pcd`, `s.xyz`) keep their
+extension (`s_pcd`, `s_xyz`); a name still taken gets `_2`, `_3`, ...
 """
 
 import json
+import re
 import sys
+from collections import Counter
 from pathlib import Path
 
 import hydra
@@ -21,17 +28,52 @@ from pipeline.scene import PipelineSpec, process_scene, write_outputs
 from shapes import InputError
 from shapes.atomic import atomic_path
 
+UNSAFE = re.compile(r"[^A-Za-z0-9._+-]")
+MAX_NAME = 100  # characters: many merged views must not pass the file system's 255 bytes
+
 
 def scenes(source, merge_views: bool) -> list[tuple[str, list[Path]]]:
-    """(name, files) per scene."""
+    """(folder name, files) per scene."""
     if isinstance(source, list | ListConfig):
         files = [Path(p) for p in source]
-        return [("+".join(p.stem for p in files), files)] if merge_views else \
-            [(p.stem, [p]) for p in files]
-    path = Path(source)
-    if path.is_dir():
-        return [(p.stem, [p]) for p in sorted(path.iterdir()) if p.suffix.lower() in SUFFIXES]
-    return [(path.stem, [path])]
+        groups = [files] if merge_views else [[p] for p in files]
+    elif (path := Path(source)).is_dir():
+        groups = [[p] for p in sorted(path.iterdir()) if p.suffix.lower() in SUFFIXES]
+    else:
+        groups = [[path]]
+    return list(zip(scene_names(groups), groups, strict=True))
+
+
+def scene_names(groups: list[list[Path]]) -> list[str]:
+    """One safe folder name per scene (its files), unique in the run (the module's docstring)."""
+    stems = [safe_name("+".join(p.stem for p in files)) for files in groups]
+    # Case-folded: on a case-insensitive file system `S` and `s` are one folder.
+    repeated = Counter(stem.casefold() for stem in stems)
+    names = [safe_name(f"{stem}_{files[0].suffix[1:]}")
+             if repeated[stem.casefold()] > 1 and files[0].suffix else stem
+             for stem, files in zip(stems, groups, strict=True)]
+    taken, unique = set(), []
+    for name in names:
+        candidate, number = name, 1
+        while candidate.casefold() in taken:
+            number += 1
+            candidate = f"{name}_{number}"
+        taken.add(candidate.casefold())
+        unique.append(candidate)
+    return unique
+
+
+def safe_name(name: str) -> str:
+    """`name` as one folder name: safe characters only, never empty, `.`, `..` or hidden."""
+    return UNSAFE.sub("_", name).lstrip(".")[:MAX_NAME] or "scene"
+
+
+def scene_folder(run: Path, name: str) -> Path:
+    """RUN/name, refused unless it lies right inside the run folder (a link out of it, say)."""
+    folder = (run / name).resolve()
+    if folder.parent != run.resolve():
+        raise InputError(f"scene folder {run / name} lies outside the run folder {run}")
+    return folder
 
 
 @hydra.main(version_base="1.3", config_path="../configs", config_name="pipeline")
@@ -42,16 +84,16 @@ def main(config: DictConfig) -> None:
         sys.exit("error: input=PATH is required (a cloud file, a folder or a list)")
     try:
         spec = PipelineSpec.from_config(config)
+        run = Path(HydraConfig.get().runtime.output_dir)
+        work = [(name, files, scene_folder(run, name)) for name, files in scenes(
+            OmegaConf.to_object(config.input) if isinstance(config.input, ListConfig)
+            else config.input, config.merge)]
         classifier = Classifier(config.checkpoint)
     except InputError as error:
         sys.exit(f"error: {error}")
-    run = Path(HydraConfig.get().runtime.output_dir)
-    work = scenes(OmegaConf.to_object(config.input) if isinstance(config.input, ListConfig)
-                  else config.input, config.merge)
     if not work:
         sys.exit(f"error: no point cloud files in {config.input}")
-    for name, files in tqdm(work, unit="scene", disable=not sys.stderr.isatty()):
-        folder = run / name
+    for name, files, folder in tqdm(work, unit="scene", disable=not sys.stderr.isatty()):
         try:
             cloud = merge([read_cloud(f) for f in files])
             if len(cloud) < 2:

@@ -1,10 +1,15 @@
-"""python -m pipeline as a user runs it: a folder with a good scene and bad ones."""
+"""python -m pipeline as a user runs it: a folder with a good scene and bad ones;
+and how its scenes' folders are named."""
 
 import json
+from pathlib import Path
 
 import numpy as np
+import pytest
 
+from pipeline.__main__ import safe_name, scene_folder, scene_names
 from pipeline.io import write_ply
+from shapes import InputError
 from tests.helpers import run_module
 from tests.pipeline.test_segmentation import _box_surface, _plane, _sphere
 
@@ -19,12 +24,17 @@ def test_a_folder_of_scenes_gives_a_result_per_scene(tmp_path):
     # The camera frame: the sensor at the origin looking down at the table 1 m away.
     scene = np.concatenate([table, ball[ball[:, 2] > 0.005], box]) + np.array([0, 0.8, -0.8])
     write_ply(scenes / "table.ply", scene)
+    (scenes / "table.xyz").write_text("nan nan nan\n")  # the same stem: a folder of its own
     (scenes / "broken.pcd").write_text("not a cloud")
-    (scenes / "nan.xyz").write_text("nan nan nan\n")
-    result = run_module("pipeline", f"input={scenes}", f"hydra.run.dir={tmp_path}/run",
-                        cwd=tmp_path)
+    for name in ("...pcd", "..pcd"):  # stems `..` and `.`: still folders inside the run
+        (scenes / name).write_text("not a cloud")
+    run = tmp_path / "run"
+    result = run_module("pipeline", f"input={scenes}", f"hydra.run.dir={run}", cwd=tmp_path)
     assert result.returncode == 0, result.stderr
-    good = json.loads((tmp_path / "run" / "table" / "result.json").read_text())
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run", "scenes"]
+    assert sorted(p.name for p in run.iterdir() if p.name != ".hydra") == [
+        "broken", "scene_pcd", "scene_pcd_2", "table_ply", "table_xyz"]
+    good = json.loads((run / "table_ply" / "result.json").read_text())
     assert len(good["objects"]) == 2
     for item in good["objects"]:
         assert {"id", "n_points", "class", "confidence", "probabilities", "iterations",
@@ -33,10 +43,36 @@ def test_a_folder_of_scenes_gives_a_result_per_scene(tmp_path):
         assert named[item["primitive"]["kind"]] in item["primitive"]
     assert {"up", "background", "timings_s"} <= set(good)
     for name in ("segments.ply", "primitives.ply", "grasps.ply", "preview.png"):
-        assert (tmp_path / "run" / "table" / name).stat().st_size > 0
-    for name, reason in (("broken", "no points could be read"), ("nan", "NaN or infinite")):
-        bad = json.loads((tmp_path / "run" / name / "result.json").read_text())
+        assert (run / "table_ply" / name).stat().st_size > 0
+    for name, reason in (("broken", "no points could be read"), ("table_xyz", "NaN or infinite"),
+                         ("scene_pcd", "no points could be read")):
+        bad = json.loads((run / name / "result.json").read_text())
         assert reason in bad["error"] and bad["objects"] == []
+        assert sorted(p.name for p in (run / name).iterdir()) == ["result.json"]
+
+
+def test_scene_folder_names_are_safe():
+    assert [safe_name(n) for n in ("..", ".", "", ".hydra", "a/b\\c d", "v1+v2")] == [
+        "scene", "scene", "scene", "hydra", "a_b_c_d", "v1+v2"]
+    assert len(safe_name("x" * 300)) == 100
+
+
+def test_every_scene_gets_a_folder_of_its_own():
+    groups = [[Path(n)] for n in ("s.pcd", "s.xyz", "S.ply", "...pcd", "..pcd", "a b.ply",
+                                  "a_b.ply", "a_b_ply.xyz", "../../up.pcd")]
+    assert scene_names(groups) == ["s_pcd", "s_xyz", "S_ply", "scene_pcd", "scene_pcd_2",
+                                   "a_b_ply", "a_b_ply_2", "a_b_ply_3", "up"]
+    assert scene_names([[Path("v1.pcd"), Path("v2.pcd")]]) == ["v1+v2"]
+
+
+def test_a_scene_folder_lies_inside_the_run_folder(tmp_path):
+    run = tmp_path / "run"
+    run.mkdir()
+    assert scene_folder(run, "s") == run.resolve() / "s"
+    (run / "out").symlink_to(tmp_path)
+    for name in ("out", ".."):
+        with pytest.raises(InputError, match="outside the run folder"):
+            scene_folder(run, name)
 
 
 def test_input_is_required(tmp_path):
