@@ -4,7 +4,9 @@
 
 PATH is a cloud file, a folder (each cloud file one scene) or a list `[a.pcd,b.pcd]`; with
 `merge=true` a list is several views of one scene. Each scene's result.json, PLY files and PNG
-preview go to RUN/SCENE/. A bad scene gets its reason in its result.json; the run goes on.
+preview go to RUN/SCENE/. A bad scene gets its reason in its result.json; the run goes on, and
+ends with a summary line ("3 scenes: 2 done, 1 failed"); it exits 1 when no scene was done. A
+wrong config value stops the run before its first scene.
 
 SCENE is the file's stem (merged views: the stems joined by `+`), with every character but
 letters, digits and `._+-` replaced by `_`, leading dots dropped (never `.`, `..` or hidden) and
@@ -88,11 +90,12 @@ def main(config: DictConfig) -> None:
         work = [(name, files, scene_folder(run, name)) for name, files in scenes(
             OmegaConf.to_object(config.input) if isinstance(config.input, ListConfig)
             else config.input, config.merge)]
+        if not work:
+            raise InputError(f"no point cloud files in {config.input}")
         classifier = Classifier(config.checkpoint)
     except InputError as error:
         sys.exit(f"error: {error}")
-    if not work:
-        sys.exit(f"error: no point cloud files in {config.input}")
+    failed = 0
     for name, files, folder in tqdm(work, unit="scene", disable=not sys.stderr.isatty()):
         try:
             cloud = merge([read_cloud(f) for f in files])
@@ -103,12 +106,16 @@ def main(config: DictConfig) -> None:
             found = ", ".join(f"{o['class']} ({o['confidence']:.2f})" for o in result["objects"])
             print(f"{name}: {found or 'no objects'}")
         except InputError as error:
+            failed += 1
             folder.mkdir(parents=True, exist_ok=True)
             with atomic_path(folder / "result.json") as tmp:
                 tmp.write_text(json.dumps({"source": [str(f) for f in files],
                                            "error": str(error), "objects": []}, indent=2))
             print(f"{name}: skipped: {error}")
-
+    done = len(work) - failed
+    print(f"{len(work)} scene{'' if len(work) == 1 else 's'}: {done} done, {failed} failed")
+    if not done:
+        sys.exit("error: no scene was done")
 
 if __name__ == "__main__":
     main()

@@ -1,5 +1,5 @@
-"""python -m pipeline as a user runs it: a folder with a good scene and bad ones;
-and how its scenes' folders are named."""
+"""python -m pipeline as a user runs it: a folder with a good scene and bad ones, wrong config
+values; and how its scenes' folders are named."""
 
 import json
 from pathlib import Path
@@ -31,6 +31,7 @@ def test_a_folder_of_scenes_gives_a_result_per_scene(tmp_path):
     run = tmp_path / "run"
     result = run_module("pipeline", f"input={scenes}", f"hydra.run.dir={run}", cwd=tmp_path)
     assert result.returncode == 0, result.stderr
+    assert result.stdout.splitlines()[-1] == "5 scenes: 1 done, 4 failed"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run", "scenes"]
     assert sorted(p.name for p in run.iterdir() if p.name != ".hydra") == [
         "broken", "scene_pcd", "scene_pcd_2", "table_ply", "table_xyz"]
@@ -49,6 +50,29 @@ def test_a_folder_of_scenes_gives_a_result_per_scene(tmp_path):
         bad = json.loads((run / name / "result.json").read_text())
         assert reason in bad["error"] and bad["objects"] == []
         assert sorted(p.name for p in (run / name).iterdir()) == ["result.json"]
+
+
+def test_a_run_with_no_scene_done_fails(tmp_path):
+    (tmp_path / "broken.pcd").write_text("not a cloud")
+    result = run_module("pipeline", f"input={tmp_path / 'broken.pcd'}",
+                        f"hydra.run.dir={tmp_path}/run", cwd=tmp_path)
+    assert result.returncode == 1
+    assert result.stdout.splitlines()[-1] == "1 scene: 0 done, 1 failed"
+    assert result.stderr.strip() == "error: no scene was done"
+    assert (tmp_path / "run" / "broken" / "result.json").is_file()
+
+
+@pytest.mark.parametrize("override, message", [
+    ("scene.tolerance=0", "scene.tolerance must be > 0, got 0"),
+    ("voxel_size=abc", "voxel_size must be a number, got 'abc'"),
+])
+def test_a_wrong_config_value_stops_the_run_before_its_first_scene(tmp_path, override, message):
+    (tmp_path / "scene.xyz").write_text("0 0 0\n1 0 0\n0 1 0\n")
+    result = run_module("pipeline", f"input={tmp_path / 'scene.xyz'}", override,
+                        f"hydra.run.dir={tmp_path}/run", cwd=tmp_path)
+    assert result.returncode == 1
+    assert result.stderr.strip() == f"error: {message}"  # one line, no traceback
+    assert not (tmp_path / "run" / "scene").exists()
 
 
 def test_scene_folder_names_are_safe():
