@@ -115,7 +115,7 @@ def compare(config, run: Path) -> list[dict]:
     rows = sweep_runs(config.sweep)
     spec = PipelineSpec.from_config(config)
     manifests = config_paths(config.real)
-    objects = [o for m in manifests for o in read_manifest(m)[0]]
+    objects = [o for m in manifests for o in read_manifest(m).objects]
     cache = SceneCache(spec, config.camera_pitch_deg)
     for row in rows:
         if objects and row["status"] == "ok":

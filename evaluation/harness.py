@@ -15,6 +15,7 @@ from evaluation import report
 from evaluation.labels import (
     OTHER,
     LabelledObject,
+    Manifest,
     camera_up,
     object_points,
     parse_labels,
@@ -164,26 +165,26 @@ class LabelledScene:
     objects: list[tuple[str, np.ndarray]]
 
 
-def labelled_scenes(objects: list[LabelledObject], cache: SceneCache) -> tuple[
+def labelled_scenes(manifest: Manifest, cache: SceneCache) -> tuple[
         list[LabelledScene], list[str]]:
-    """The manifest's scene clouds (those with LO-HI labels), each with its objects."""
+    """The manifest's scene clouds (those with LO-HI labels), each with all its objects. A scene
+    whose truth is incomplete (a bad row, an object that cannot be cut out) is not evaluated:
+    its precision would count a real object as a false cluster."""
     by_cloud: dict[Path, list[LabelledObject]] = {}
-    for item in objects:
+    for item in manifest.objects:
         if item.labels is not None:
             by_cloud.setdefault(item.cloud, []).append(item)
     scenes, problems = [], []
     for path, items in by_cloud.items():
+        if path in manifest.incomplete:
+            problems.append(f"{path.name}: scene not evaluated: a manifest row of it is bad")
+            continue
         try:
             cloud = cache.cloud(path)
+            truths = [(item.kind, object_points(cloud, item.labels)) for item in items]
         except InputError as error:
-            problems.append(f"{path.name}: {error}")
+            problems.append(f"{path.name}: scene not evaluated: {error}")
             continue
-        truths = []
-        for item in items:
-            try:
-                truths.append((item.kind, object_points(cloud, item.labels)))
-            except InputError as error:
-                problems.append(f"{path.name} {item.labels_text}: {error}")
         scenes.append(LabelledScene(path.name, path, cloud, truths))
     return scenes, problems
 
@@ -260,12 +261,12 @@ def evaluate(config, run: Path) -> dict:
     cache = SceneCache(spec, config.camera_pitch_deg)
     object_rows, problems, scenes = [], [], []
     for manifest in manifests:
-        objects, bad_rows = read_manifest(manifest)
-        rows, unread = classify_objects(objects, classifier, cache, progress("object"))
-        found, unread_scenes = labelled_scenes(objects, cache)
+        labelled = read_manifest(manifest)
+        rows, unread = classify_objects(labelled.objects, classifier, cache, progress("object"))
+        found, unread_scenes = labelled_scenes(labelled, cache)
         object_rows += rows
         scenes += found
-        problems += bad_rows + unread + unread_scenes
+        problems += labelled.problems + unread + unread_scenes
     if manifests:
         metrics["objects"] = object_metrics(object_rows)
     if generated:

@@ -41,8 +41,18 @@ def parse_labels(text: str) -> tuple[int, int] | None:
     return int(low), int(high)
 
 
-def read_manifest(path) -> tuple[list[LabelledObject], list[str]]:
-    """The manifest's objects (cloud paths relative to its folder) and one message per bad row."""
+@dataclass(frozen=True)
+class Manifest:
+    """A manifest's good rows, one message per bad row, and the clouds that a bad row names: their
+    labelled objects are incomplete, so they are no scene to score detection on."""
+
+    objects: list[LabelledObject]
+    problems: list[str]
+    incomplete: frozenset[Path]
+
+
+def read_manifest(path) -> Manifest:
+    """The manifest's objects (cloud paths relative to its folder) and its bad rows."""
     path = Path(path)
     if not path.is_file():
         raise InputError(f"manifest {path} does not exist")
@@ -52,20 +62,23 @@ def read_manifest(path) -> tuple[list[LabelledObject], list[str]]:
         if missing:
             raise InputError(f"{path}: no column {', '.join(sorted(missing))} "
                              "(expected cloud,labels,class,note)")
-        objects, problems = [], []
+        objects, problems, incomplete = [], [], set()
         for line, row in enumerate(reader, start=2):
+            cloud = (row["cloud"] or "").strip()
             try:
-                if not (row["cloud"] or "").strip():
+                if not cloud:
                     raise InputError("empty cloud")
                 kind = (row["class"] or "").strip()
                 if kind not in LABELS:
                     raise InputError(f"unknown class {kind!r} (known: {', '.join(LABELS)})")
-                objects.append(LabelledObject(path.parent / row["cloud"].strip(),
+                objects.append(LabelledObject(path.parent / cloud,
                                               parse_labels(row["labels"] or ""), kind,
                                               (row.get("note") or "").strip()))
             except InputError as error:
                 problems.append(f"{path}:{line}: {error}")
-    return objects, problems
+                if cloud:
+                    incomplete.add(path.parent / cloud)
+    return Manifest(objects, problems, frozenset(incomplete))
 
 
 def object_points(cloud, labels: tuple[int, int] | None) -> np.ndarray:

@@ -6,7 +6,6 @@ version or none.
 
 import csv
 import io
-import json
 import math
 from pathlib import Path
 
@@ -14,7 +13,7 @@ import numpy as np
 
 from model.figures import confusion_figure, pyplot, save_figure
 from shapes import CLASSES
-from shapes.atomic import atomic_path
+from shapes.atomic import atomic_path, write_json
 
 
 def write_text(path, text: str) -> None:
@@ -159,7 +158,7 @@ def write_report(run: Path, config, metrics: dict, object_rows, scene_object_row
     if problems:
         lines += ["## Not evaluated\n", *(f"- {p}" for p in problems), ""]
     write_text(run / "report.md", "\n".join(lines))
-    write_text(run / "metrics.json", json.dumps(metrics, indent=2, default=float))
+    write_json(run / "metrics.json", metrics)
 
 
 def _cell(value):

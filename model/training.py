@@ -6,7 +6,6 @@ best. `workdir` receives checkpoints/, tb/ (TensorBoard) and metrics.json.
 """
 
 import hashlib
-import json
 import os
 import shutil
 import sys
@@ -28,7 +27,7 @@ from model.figures import confusion_figure
 from model.inference import predict, versions
 from model.metrics import score
 from shapes import CLASSES, InputError
-from shapes.atomic import atomic_path
+from shapes.atomic import write_json
 from shapes.dataset import SPLITS, DatasetSpec, load_split, write_dataset
 
 DEFAULT_TARGET = 0.85
@@ -181,8 +180,7 @@ def train_and_evaluate(config: Mapping, workdir) -> dict:
         _log_final(writer, config, metrics)
     finally:
         writer.close()
-    with atomic_path(run.workdir / "metrics.json") as tmp:
-        tmp.write_text(json.dumps(metrics, indent=2))
+    write_json(run.workdir / "metrics.json", metrics)
     if train_cfg.get("export"):
         export(run.best_dir, run.workdir / "metrics.json", Path(train_cfg["export"]))
     return metrics

@@ -14,7 +14,6 @@ letters, digits and `._+-` replaced by `_`, leading dots dropped (never `.`, `..
 extension (`s_pcd`, `s_xyz`); a name still taken gets `_2`, `_3`, ...
 """
 
-import json
 import re
 import sys
 from collections import Counter
@@ -28,7 +27,7 @@ from model.inference import Classifier
 from pipeline.io import SUFFIXES, merge, read_cloud
 from pipeline.scene import PipelineSpec, process_scene, write_outputs
 from shapes import InputError
-from shapes.atomic import atomic_path
+from shapes.atomic import write_json
 
 UNSAFE = re.compile(r"[^A-Za-z0-9._+-]")
 MAX_NAME = 100  # characters: many merged views must not pass the file system's 255 bytes
@@ -108,9 +107,8 @@ def main(config: DictConfig) -> None:
         except InputError as error:
             failed += 1
             folder.mkdir(parents=True, exist_ok=True)
-            with atomic_path(folder / "result.json") as tmp:
-                tmp.write_text(json.dumps({"source": [str(f) for f in files],
-                                           "error": str(error), "objects": []}, indent=2))
+            write_json(folder / "result.json", {"source": [str(f) for f in files],
+                                                "error": str(error), "objects": []})
             print(f"{name}: skipped: {error}")
     done = len(work) - failed
     print(f"{len(work)} scene{'' if len(work) == 1 else 's'}: {done} done, {failed} failed")

@@ -7,7 +7,6 @@ object of a segmented scene; `process_scene` chains them. Each returns the scene
 result.json, PLY files and a PNG preview.
 """
 
-import json
 import time
 from dataclasses import asdict, dataclass, field, fields
 
@@ -20,7 +19,7 @@ from pipeline.io import Cloud, voxel_downsample, write_ply
 from pipeline.reconstruction import fit_primitive
 from pipeline.segmentation import SceneSegments, SceneSpec, segment_scene
 from shapes import InputError
-from shapes.atomic import atomic_path
+from shapes.atomic import atomic_path, write_json
 from shapes.kinds import RECOVERY_KIND
 
 
@@ -150,8 +149,7 @@ def write_outputs(folder, result: dict, arrays: dict) -> None:
     if grasps:
         write_ply(folder / "grasps.ply", np.concatenate(grasps))
     _preview(folder / "preview.png", result, points, object_of, palette)
-    with atomic_path(folder / "result.json") as tmp:
-        tmp.write_text(json.dumps(result, indent=2))
+    write_json(folder / "result.json", result)
 
 
 def _write_meshes(path, primitives, palette) -> None:

@@ -1,6 +1,11 @@
-"""Atomic file writes: a reader sees the old file or the complete new one, never a partial one."""
+"""Atomic file writes: a reader sees the old file or the complete new one, never a partial one.
+
+JSON is written strictly (`write_json`): NaN and infinities become null, which every parser reads.
+"""
 
 import contextlib
+import json
+import math
 import os
 import tempfile
 from collections.abc import Iterator
@@ -24,6 +29,25 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
         os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)
+
+
+def write_json(path: str | os.PathLike, value) -> None:
+    """`value` as indented strict JSON, atomically; non-finite floats (NumPy's too) become null."""
+    with atomic_path(path) as tmp:
+        tmp.write_text(json.dumps(strict_json(value), indent=2, allow_nan=False))
+
+
+def strict_json(value):
+    """Plain JSON values: NumPy scalars and arrays as Python ones, NaN and infinities as None."""
+    if hasattr(value, "tolist"):  # NumPy scalars and arrays
+        value = value.tolist()
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {key: strict_json(item) for key, item in value.items()}
+    if isinstance(value, list | tuple):
+        return [strict_json(item) for item in value]
+    return value
 
 
 def _umask() -> int:

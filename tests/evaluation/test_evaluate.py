@@ -61,6 +61,19 @@ def test_bad_arguments_get_one_line_errors(tmp_path):
     assert result.returncode == 1 and "unknown scene parameter(s): typo" in result.stderr
 
 
+def test_metrics_are_strict_json_when_there_is_nothing_to_score(tmp_path):
+    manifest = tmp_path / "manifest.csv"
+    manifest.write_text("cloud,labels,class,note\n")
+    result, run = _evaluate(tmp_path, f"real={manifest}", "calibrate=false")
+    assert result.returncode == 0, result.stderr
+
+    def refuse(constant):
+        raise ValueError(f"not JSON: {constant}")
+
+    metrics = json.loads((run / "metrics.json").read_text(), parse_constant=refuse)
+    assert metrics["objects"]["n"] == 0 and metrics["objects"]["accuracy"] is None
+
+
 @pytest.mark.skipif(not (REAL / "manifest.csv").is_file(),
                     reason=f"the real scans are not beside the project ({REAL})")
 def test_real_objects_and_scenes_from_a_manifest(tmp_path):
@@ -68,7 +81,9 @@ def test_real_objects_and_scenes_from_a_manifest(tmp_path):
     manifest.write_text("cloud,labels,class,note\n"
                         f"{REAL}/mosd/learn/learn0.pcd,20-29,cube,boxes\n"
                         f"{REAL}/mosd/learn/learn0.pcd,30-39,cube,boxes\n"
-                        f"{REAL}/mosd/learn/learn0.pcd,90-99,cube,no such label\n"
+                        f"{REAL}/mosd/learn/learn6.pcd,90-99,cube,no such label\n"
+                        f"{REAL}/mosd/learn/learn12.pcd,20-29,cube,\n"
+                        f"{REAL}/mosd/learn/learn12.pcd,30-39,pyramid,a bad row\n"
                         f"{REAL}/objects/suturo_teabox.pcd,all,cube,single view\n"
                         f"{REAL}/mosd/learn/learn33.pcd,40-49,other,bowl\n"
                         "missing.pcd,all,cube,\n"
@@ -77,18 +92,20 @@ def test_real_objects_and_scenes_from_a_manifest(tmp_path):
     assert result.returncode == 0, result.stderr
     metrics = json.loads((run / "metrics.json").read_text())
     objects = metrics["objects"]
-    assert objects["n"] == 3 and objects["accuracy"] >= 2 / 3
+    assert objects["n"] == 4 and objects["accuracy"] >= 3 / 4
     assert objects["other"]["n"] == 1
-    assert objects["per_class"]["cube"]["n"] == 3
+    assert objects["per_class"]["cube"]["n"] == 4
     scenes = metrics["scenes"]
     assert scenes["n_scenes"] == 2 and scenes["n_objects"] == 3  # learn0's two, learn33's bowl
     assert scenes["detection_recall"] >= 2 / 3
     problems = "\n".join(metrics["problems"])
-    for reason in ("no point has a label in 90-99", "missing.pcd does not exist",
-                   "unknown class 'pyramid'"):
+    # A scene whose truth is incomplete is not scored (learn6, learn12), never scored without it.
+    for reason in ("learn6.pcd: scene not evaluated: ", "no point has a label in 90-99",
+                   "missing.pcd does not exist", "unknown class 'pyramid'",
+                   "learn12.pcd: scene not evaluated: a manifest row of it is bad"):
         assert reason in problems
     rows = (run / "objects.csv").read_text().splitlines()
     assert rows[0].startswith("cloud,labels,true,pred,confidence,cube,cylinder,cone,sphere")
-    assert len(rows) == 1 + 4
+    assert len(rows) == 1 + 5
     assert "## Not evaluated" in (run / "report.md").read_text()
     assert "learn0 20-29" in (run / "confidences.md").read_text()

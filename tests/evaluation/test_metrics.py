@@ -25,7 +25,8 @@ def test_a_manifest_keeps_good_rows_and_names_each_bad_one(tmp_path):
                         "c.pcd,9-1,cube,\n"
                         "d.pcd,all,pyramid,\n"
                         ",all,cube,\n")
-    objects, problems = read_manifest(manifest)
+    read = read_manifest(manifest)
+    objects, problems = read.objects, read.problems
     assert [(o.cloud.name, o.labels, o.kind) for o in objects] == [
         ("a.pcd", (20, 29), "cube"), ("b.pcd", None, "other")]
     assert objects[0].cloud == tmp_path / "a.pcd" and objects[1].labels_text == "all"

@@ -21,7 +21,8 @@ SCENES = [f"learn{i}.pcd" for i in (0, 6, 12, 18, 22, 26, 33, 36, 39)]
 
 @pytest.fixture(scope="module")
 def labelled():
-    objects, problems = read_manifest(REAL / "manifest.csv")
+    manifest = read_manifest(REAL / "manifest.csv")
+    objects, problems = manifest.objects, manifest.problems
     assert problems == []
     out = []
     for scene in SCENES:

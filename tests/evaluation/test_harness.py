@@ -1,0 +1,35 @@
+"""The evaluation's scenes: a scene is scored with all its labelled objects or not at all."""
+
+import numpy as np
+
+from evaluation.harness import SceneCache, labelled_scenes
+from evaluation.labels import read_manifest
+from pipeline.scene import PipelineSpec
+
+
+def _write_labelled_pcd(path, labels):
+    rows = "\n".join(f"{i * 0.01} 0 0 {label}" for i, label in enumerate(labels))
+    path.write_text("VERSION .7\nFIELDS x y z label\nSIZE 4 4 4 4\nTYPE F F F I\nCOUNT 1 1 1 1\n"
+                    f"WIDTH {len(labels)}\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\n"
+                    f"POINTS {len(labels)}\nDATA ascii\n{rows}\n")
+
+
+def test_a_scene_is_evaluated_with_all_its_objects_or_listed_as_not_evaluated(tmp_path):
+    for name in ("whole.pcd", "bad_row.pcd", "missing_object.pcd"):
+        _write_labelled_pcd(tmp_path / name, [0] * 5 + [1] * 5 + [2] * 5)
+    manifest = tmp_path / "manifest.csv"
+    manifest.write_text("cloud,labels,class,note\n"
+                        "whole.pcd,1-1,cube,\nwhole.pcd,2-2,sphere,\n"
+                        "bad_row.pcd,1-1,cube,\nbad_row.pcd,2-2,pyramid,\n"
+                        "missing_object.pcd,1-1,cube,\nmissing_object.pcd,7-7,cone,\n")
+    read = read_manifest(manifest)
+    assert read.incomplete == {tmp_path / "bad_row.pcd"}
+    scenes, problems = labelled_scenes(read, SceneCache(PipelineSpec(voxel_size=0.001)))
+    assert [s.name for s in scenes] == ["whole.pcd"]
+    assert [(kind, index.tolist()) for kind, index in scenes[0].objects] == [
+        ("cube", list(range(5, 10))), ("sphere", list(range(10, 15)))]
+    assert problems == [
+        "bad_row.pcd: scene not evaluated: a manifest row of it is bad",
+        f"missing_object.pcd: scene not evaluated: {tmp_path / 'missing_object.pcd'}: no point "
+        "has a label in 7-7"]
+    assert np.isfinite(scenes[0].cloud.points).all()
