@@ -20,14 +20,22 @@ logging.getLogger("absl").setLevel(logging.WARNING)  # Orbax reports every save 
 
 
 def manager(folder, create: bool = True) -> ocp.CheckpointManager:
-    """Keeps the newest step only; saves are atomic (Orbax commits a finished step by renaming)."""
+    """Keeps the newest step only; saves are atomic (Orbax commits a finished step by renaming).
+
+    Opened to save (`create`), it first removes the unfinished steps of a process killed while
+    saving."""
     options = ocp.CheckpointManagerOptions(max_to_keep=1, create=create,
+                                           cleanup_tmp_directories=create,
                                            enable_async_checkpointing=False)
     return ocp.CheckpointManager(Path(folder).absolute(), options=options)
 
 
 def save(folder, step: int, state, record: dict) -> None:
+    """Save `step`, replacing a step of that number: a run resumed after a kill saves again what
+    the killed process had saved (the same state, training being deterministic)."""
     with manager(folder) as checkpoints:
+        if step in checkpoints.all_steps():
+            checkpoints.delete(step)
         checkpoints.save(step, args=ocp.args.Composite(state=ocp.args.StandardSave(state),
                                                        record=ocp.args.JsonSave(record)),
                          force=True)

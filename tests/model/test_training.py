@@ -151,3 +151,34 @@ def test_malformed_datasets_are_named(tmp_path, voxels, labels, message):
         train_and_evaluate(smoke_config(tmp_path, f"data.dir={tmp_path}/data"), tmp_path / "run")
     with pytest.raises(InputError, match="not a complete dataset"):
         train_and_evaluate(smoke_config(tmp_path, f"data.dir={tmp_path}"), tmp_path / "run")
+
+
+@pytest.fixture(scope="module")
+def smoke_run(tmp_path_factory):
+    """A finished two-epoch smoke run, to copy and damage."""
+    tmp_path = tmp_path_factory.mktemp("smoke")
+    train_and_evaluate(smoke_config(tmp_path, "train.epochs=2"), tmp_path / "run")
+    return tmp_path
+
+
+def test_resume_after_a_kill_while_saving_the_last_checkpoint(smoke_run, tmp_path, monkeypatch):
+    config = smoke_config(smoke_run, "train.epochs=2")
+    straight = json.loads((smoke_run / "run" / "metrics.json").read_text())
+    real_save = ckpt.save
+
+    def killed_while_saving_last(folder, step, state, record):
+        if folder.name == "last" and step == 8:  # epoch 2: best/8 is saved, last/8 is not
+            (folder / f"{step}.orbax-checkpoint-tmp" / "state").mkdir(parents=True)
+            raise KeyboardInterrupt
+        real_save(folder, step, state, record)
+
+    monkeypatch.setattr(training.ckpt, "save", killed_while_saving_last)
+    with pytest.raises(KeyboardInterrupt):
+        train_and_evaluate(config, tmp_path / "resumed")
+    assert ckpt.latest_step(tmp_path / "resumed" / "checkpoints" / "best") == 8
+    monkeypatch.setattr(training.ckpt, "save", real_save)
+    resumed = train_and_evaluate(config | {"train": config["train"] | {"resume": True}},
+                                 tmp_path / "resumed")
+    for key in ("val_accuracy", "test_accuracy", "test_loss", "epochs", "steps", "confusion"):
+        assert resumed[key] == straight[key], key
+    assert not list((tmp_path / "resumed" / "checkpoints").rglob("*.orbax-checkpoint-tmp*"))
