@@ -4,8 +4,14 @@ A checkpoint folder holds Orbax steps of {"model": ..., "optimizer": ...} (the o
 where training resumes from it); the record names the model and its hyper-parameters, the
 grid size and class names, so `load_classifier` can rebuild the network alone. `default` names
 the pretrained checkpoint shipped with the package.
+
+Each step also holds the sha256 of its state and record files (`checksums.json`), checked before
+anything is restored: a file damaged after its save is named instead of being read. Steps saved
+before checksums were recorded are restored unchecked.
 """
 
+import hashlib
+import json
 import logging
 from pathlib import Path
 
@@ -14,8 +20,11 @@ import orbax.checkpoint as ocp
 from flax import nnx
 
 from shapes import InputError
+from shapes.atomic import atomic_path
 
 PRETRAINED = Path(__file__).parent / "pretrained"
+CHECKSUMS = "checksums.json"
+ITEMS = ("state", "record")  # the folders of a step that Orbax restores from
 logging.getLogger("absl").setLevel(logging.WARNING)  # Orbax reports every save at INFO
 
 
@@ -39,6 +48,9 @@ def save(folder, step: int, state, record: dict) -> None:
         checkpoints.save(step, args=ocp.args.Composite(state=ocp.args.StandardSave(state),
                                                        record=ocp.args.JsonSave(record)),
                          force=True)
+    step_dir = Path(folder) / str(step)
+    with atomic_path(step_dir / CHECKSUMS) as tmp:
+        tmp.write_text(json.dumps(_checksums(step_dir), indent=1))
 
 
 def abstract_state(tree):
@@ -55,18 +67,13 @@ def latest_step(folder) -> int | None:
 
 
 def read_record(folder) -> dict:
-    step = _step_or_error(folder)
-    with manager(folder, create=False) as checkpoints:
-        return checkpoints.restore(step, args=ocp.args.Composite(
-            record=ocp.args.JsonRestore()))["record"]
+    return _restore(folder, record=ocp.args.JsonRestore())["record"]
 
 
 def restore(folder, abstract_state) -> tuple[object, dict]:
     """The state saved in `folder`, shaped like `abstract_state`, and its record."""
-    step = _step_or_error(folder)
-    with manager(folder, create=False) as checkpoints:
-        restored = checkpoints.restore(step, args=ocp.args.Composite(
-            state=ocp.args.StandardRestore(abstract_state), record=ocp.args.JsonRestore()))
+    restored = _restore(folder, state=ocp.args.StandardRestore(abstract_state),
+                        record=ocp.args.JsonRestore())
     return restored["state"], restored["record"]
 
 
@@ -94,8 +101,47 @@ def load_classifier(checkpoint="default", conv: str = "auto") -> tuple[nnx.Modul
     return model, record
 
 
-def _step_or_error(folder) -> int:
+def _restore(folder, **items) -> dict:
+    """The latest step of `folder`, its checksums checked; any failure is one InputError line."""
     step = latest_step(folder)
     if step is None:
         raise InputError(f"no checkpoint in {folder}")
-    return step
+    _verify(Path(folder) / str(step))
+    try:
+        with manager(folder, create=False) as checkpoints:
+            return checkpoints.restore(step, args=ocp.args.Composite(**items))
+    except Exception as error:  # Orbax and TensorStore raise many kinds, in long chains
+        while error.__cause__ is not None:
+            error = error.__cause__
+        cause = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
+        raise InputError(f"{folder}: cannot restore step {step}: {cause}") from None
+
+
+def _checksums(step_dir: Path) -> dict:
+    return {str(path.relative_to(step_dir)): _sha256(path)
+            for item in ITEMS for path in sorted((step_dir / item).rglob("*")) if path.is_file()}
+
+
+def _verify(step_dir: Path) -> None:
+    listing = step_dir / CHECKSUMS
+    if not listing.is_file():
+        return
+    try:
+        recorded = json.loads(listing.read_text())
+    except (OSError, ValueError) as error:
+        raise InputError(f"{listing}: unreadable checksums ({error})") from None
+    for name, digest in recorded.items():
+        path = step_dir / name
+        if not path.is_file():
+            raise InputError(f"{path} is missing: the checkpoint {step_dir} is incomplete")
+        if _sha256(path) != digest:
+            raise InputError(f"{path} does not match its checksum: the checkpoint {step_dir} "
+                             "is damaged")
+
+
+def _sha256(path: Path) -> str:
+    digest = hashlib.sha256()
+    with path.open("rb") as file:
+        while chunk := file.read(1 << 20):
+            digest.update(chunk)
+    return digest.hexdigest()

@@ -43,3 +43,15 @@ def test_bad_input_stops_with_a_clear_error(tmp_path, overrides, message):
     assert result.returncode != 0
     assert message in result.stderr
     assert not (tmp_path / "run" / "metrics.json").exists()
+
+
+def test_a_truncated_checkpoint_is_one_line_naming_it(tmp_path):
+    assert _train(tmp_path, f"hydra.run.dir={tmp_path}/run").returncode == 0
+    last = tmp_path / "run" / "checkpoints" / "last"
+    damaged = max((p for p in last.rglob("*") if p.is_file()), key=lambda p: p.stat().st_size)
+    os.truncate(damaged, damaged.stat().st_size // 2)
+    result = _train(tmp_path, f"hydra.run.dir={tmp_path}/run", "train.epochs=2",
+                    "train.resume=true")
+    assert result.returncode == 1
+    assert len(result.stderr.strip().splitlines()) < 5, result.stderr
+    assert f"error: {last}" in result.stderr

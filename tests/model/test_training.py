@@ -1,4 +1,6 @@
 import json
+import os
+import shutil
 
 import numpy as np
 import pytest
@@ -182,3 +184,46 @@ def test_resume_after_a_kill_while_saving_the_last_checkpoint(smoke_run, tmp_pat
     for key in ("val_accuracy", "test_accuracy", "test_loss", "epochs", "steps", "confusion"):
         assert resumed[key] == straight[key], key
     assert not list((tmp_path / "resumed" / "checkpoints").rglob("*.orbax-checkpoint-tmp*"))
+
+
+def _largest_file(folder):
+    return max((p for p in folder.rglob("*") if p.is_file()), key=lambda p: p.stat().st_size)
+
+
+def _copy_run(smoke_run, tmp_path):
+    shutil.copytree(smoke_run / "run", tmp_path / "run")
+    return tmp_path / "run"
+
+
+def test_a_checkpoint_overwritten_in_place_is_named_on_resume(smoke_run, tmp_path):
+    run = _copy_run(smoke_run, tmp_path)
+    damaged = _largest_file(run / "checkpoints" / "last" / "8" / "state")
+    data = bytearray(damaged.read_bytes())
+    data[len(data) // 2] ^= 0xFF
+    damaged.write_bytes(data)
+    metrics = (run / "metrics.json").read_text()
+    config = smoke_config(smoke_run, "train.epochs=3", "train.resume=true")
+    with pytest.raises(InputError, match=f"{damaged}.*checksum"):
+        train_and_evaluate(config, run)
+    assert (run / "metrics.json").read_text() == metrics
+
+
+@pytest.mark.parametrize("checkpoint", ["smoke", "pretrained"])
+def test_a_truncated_checkpoint_is_named_by_load_classifier(smoke_run, tmp_path, checkpoint):
+    if checkpoint == "smoke":  # with checksums
+        folder = _copy_run(smoke_run, tmp_path) / "checkpoints" / "best"
+    else:  # older, without checksums: Orbax's own error, in one line
+        folder = tmp_path / "default"
+        shutil.copytree(ckpt.PRETRAINED / "default", folder)
+    damaged = _largest_file(folder)
+    os.truncate(damaged, damaged.stat().st_size // 2)
+    with pytest.raises(InputError, match=str(folder)) as error:
+        ckpt.load_classifier(folder)
+    assert "\n" not in str(error.value)
+
+
+def test_checkpoints_without_checksums_still_load(smoke_run, tmp_path):
+    folder = _copy_run(smoke_run, tmp_path) / "checkpoints" / "best"
+    for checksums in folder.rglob(ckpt.CHECKSUMS):
+        checksums.unlink()
+    assert ckpt.load_classifier(folder)[1]["step"] == 8
