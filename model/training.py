@@ -7,6 +7,7 @@ best. `workdir` receives checkpoints/, tb/ (TensorBoard) and metrics.json.
 
 import hashlib
 import json
+import math
 import os
 import shutil
 import sys
@@ -297,6 +298,8 @@ def train_epoch(run: Run, epoch: int, writer, started: float) -> None:
                                     jax.device_put(voxels, run.sharding),
                                     jax.device_put(train_y[index], run.sharding))
         loss, accuracy = float(loss), float(accuracy)
+        if not math.isfinite(loss):  # stop before the diverged state is checkpointed
+            raise InputError(f"training loss is {loss} at epoch {epoch + 1} step {run.step}")
         if run.step > 0:  # the first step compiles
             run.train_time += time.perf_counter() - tick
             run.train_samples += batch_size

@@ -227,3 +227,17 @@ def test_checkpoints_without_checksums_still_load(smoke_run, tmp_path):
     for checksums in folder.rglob(ckpt.CHECKSUMS):
         checksums.unlink()
     assert ckpt.load_classifier(folder)[1]["step"] == 8
+
+
+def test_a_non_finite_training_loss_stops_the_run(smoke_run, tmp_path, monkeypatch):
+    real_step = training.train_step
+
+    def diverging_step(model, optimizer, voxels, labels):
+        loss, accuracy = real_step(model, optimizer, voxels, labels)
+        return loss * float("nan"), accuracy
+
+    monkeypatch.setattr(training, "train_step", diverging_step)
+    with pytest.raises(InputError, match=r"^training loss is nan at epoch 1 step 0$"):
+        train_and_evaluate(smoke_config(smoke_run), tmp_path / "run")
+    assert not (tmp_path / "run" / "metrics.json").exists()
+    assert ckpt.latest_step(tmp_path / "run" / "checkpoints" / "last") is None
