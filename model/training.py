@@ -33,6 +33,20 @@ from shapes.dataset import versions as dataset_versions
 DEFAULT_TARGET = 0.85
 OPTIMIZERS = ("adam", "adamw", "sgd")
 SCHEDULES = ("constant", "cosine", "warmup_cosine")
+TRAIN_KEYS = ("epochs", "batch_size", "eval_batch_size", "target_accuracy", "resume", "export",
+              "log_every", "augment")
+OPTIM_KEYS = ("name", "learning_rate", "b1", "b2", "weight_decay", "schedule", "warmup_epochs",
+              "momentum")
+# What a numeric setting must be: a test of its value and the words for it.
+TRAIN_BOUNDS = {"epochs": (lambda v: v >= 1 and v.is_integer(), "an integer >= 1"),
+                "log_every": (lambda v: v >= 1 and v.is_integer(), "an integer >= 1"),
+                "target_accuracy": (lambda v: 0 < v <= 1, "in (0, 1] or null")}
+OPTIM_BOUNDS = {"learning_rate": (lambda v: v > 0, "a number > 0"),
+                "weight_decay": (lambda v: v >= 0, "a number >= 0"),
+                "b1": (lambda v: 0 <= v < 1, "in [0, 1)"),
+                "b2": (lambda v: 0 <= v < 1, "in [0, 1)"),
+                "warmup_epochs": (lambda v: v >= 0, "a number >= 0"),
+                "momentum": (lambda v: v >= 0, "a number >= 0")}
 EPOCH_TAGS = {"train_loss": "train/loss_epoch", "train_accuracy": "train/accuracy_epoch",
               "val_loss": "val/loss", "val_accuracy": "val/accuracy"}
 
@@ -69,6 +83,7 @@ def make_optimizer(config: Mapping, total_steps: int, steps_per_epoch: int):
         raise InputError(f"unknown optimizer {name!r} (known: {', '.join(OPTIMIZERS)})")
     if schedule_name not in SCHEDULES:
         raise InputError(f"unknown schedule {schedule_name!r} (known: {', '.join(SCHEDULES)})")
+    check_settings("optim", config, OPTIM_KEYS, OPTIM_BOUNDS)
     rate = float(config["learning_rate"])
     if schedule_name == "constant":
         schedule = optax.constant_schedule(rate)
@@ -90,6 +105,24 @@ def make_optimizer(config: Mapping, total_steps: int, steps_per_epoch: int):
         tx = optax.chain(optax.add_decayed_weights(decay),
                          optax.sgd(schedule, momentum=config.get("momentum", 0.9)))
     return tx, schedule
+
+
+def check_settings(section: str, config: Mapping, known: tuple, bounds: Mapping,
+                   nullable: tuple = ()) -> None:
+    """An InputError for a key of `config` not in `known`, or a numeric setting out of its
+    `bounds` (null only for the keys in `nullable`)."""
+    for key in config:
+        if key not in known:
+            raise InputError(f"unknown key {section}.{key} (known: {', '.join(known)})")
+    for key, (test, words) in bounds.items():
+        if key not in config or (config[key] is None and key in nullable):
+            continue
+        try:
+            value = float(config[key])
+        except (TypeError, ValueError):
+            value = math.nan
+        if not (math.isfinite(value) and test(value)):
+            raise InputError(f"{section}.{key}={config[key]} must be {words}")
 
 
 def augment(voxels: np.ndarray, rng: np.random.Generator, flip: bool, rotate: bool) -> np.ndarray:
@@ -228,18 +261,19 @@ def prepare(config: Mapping, workdir: Path) -> Run:
     """
     train_cfg = config["train"]
     last_dir = workdir / "checkpoints" / "last"
-    make_optimizer(config["optim"], 1, 1)  # bad names fail before any work
-    if train_cfg.get("resume") and ckpt.latest_step(last_dir) is None:
-        raise InputError(f"train.resume: no checkpoint in {last_dir}")
-    splits, data_folder = load_data(config)
-    train_x = splits["train"][0]
+    check_settings("train", train_cfg, TRAIN_KEYS, TRAIN_BOUNDS, nullable=("target_accuracy",))
+    make_optimizer(config["optim"], 1, 1)  # bad names and values fail before any work
     devices = jax.local_devices()
-    batch_size = int(train_cfg["batch_size"])
     for name in ("batch_size", "eval_batch_size"):
         size = int(train_cfg[name])
         if size <= 0 or size % len(devices):
             raise InputError(f"train.{name}={size} must be a positive multiple of the "
                              f"{len(devices)} devices")
+    if train_cfg.get("resume") and ckpt.latest_step(last_dir) is None:
+        raise InputError(f"train.resume: no checkpoint in {last_dir}")
+    splits, data_folder = load_data(config)
+    train_x = splits["train"][0]
+    batch_size = int(train_cfg["batch_size"])
     steps_per_epoch = len(train_x) // batch_size
     if steps_per_epoch == 0:
         raise InputError(f"train.batch_size={batch_size} is larger than the training split "

@@ -241,3 +241,32 @@ def test_a_non_finite_training_loss_stops_the_run(smoke_run, tmp_path, monkeypat
         train_and_evaluate(smoke_config(smoke_run), tmp_path / "run")
     assert not (tmp_path / "run" / "metrics.json").exists()
     assert ckpt.latest_step(tmp_path / "run" / "checkpoints" / "last") is None
+
+
+@pytest.mark.parametrize(("override", "message"), [
+    ("optim.learning_rate=-1", r"optim.learning_rate=-1 must be a number > 0"),
+    ("optim.learning_rate=nan", r"optim.learning_rate=nan must be a number > 0"),
+    ("optim.learning_rate=inf", r"optim.learning_rate=inf must be a number > 0"),
+    ("train.epochs=0", r"train.epochs=0 must be an integer >= 1"),
+    ("train.epochs=1.5", r"train.epochs=1.5 must be an integer >= 1"),
+    ("train.log_every=0", r"train.log_every=0 must be an integer >= 1"),
+    ("train.target_accuracy=0", r"train.target_accuracy=0 must be in \(0, 1\] or null"),
+    ("train.target_accuracy=1.5", r"train.target_accuracy=1.5 must be in \(0, 1\] or null"),
+    ("train.batch_size=0", r"train.batch_size=0 must be a positive multiple"),
+    ("train.eval_batch_size=-16", r"train.eval_batch_size=-16 must be a positive multiple"),
+    ("optim.weight_decay=-0.1", r"optim.weight_decay=-0.1 must be a number >= 0"),
+    ("optim.b1=1", r"optim.b1=1 must be in \[0, 1\)"),
+    ("optim.b2=-0.5", r"optim.b2=-0.5 must be in \[0, 1\)"),
+    ("optim.warmup_epochs=-1", r"optim.warmup_epochs=-1 must be a number >= 0"),
+    ("+optim.momentum=-0.9", r"optim.momentum=-0.9 must be a number >= 0"),
+    ("+optim.lr=0.1", r"unknown key optim.lr \(known: "),
+    ("+train.epoch=3", r"unknown key train.epoch \(known: "),
+])
+def test_bad_training_settings_are_named_before_anything_is_written(smoke_run, tmp_path,
+                                                                    override, message):
+    config = smoke_config(smoke_run, override)
+    with pytest.raises(InputError, match=f"^{message}"):
+        training.prepare(config, tmp_path / "run")
+    with pytest.raises(InputError, match=f"^{message}"):
+        train_and_evaluate(config, tmp_path / "run")
+    assert not (tmp_path / "run").exists()
