@@ -1,4 +1,6 @@
 import json
+import os
+import shutil
 
 import numpy as np
 import pytest
@@ -152,3 +154,120 @@ def test_malformed_datasets_are_named(tmp_path, voxels, labels, message):
         train_and_evaluate(smoke_config(tmp_path, f"data.dir={tmp_path}/data"), tmp_path / "run")
     with pytest.raises(InputError, match="not a complete dataset"):
         train_and_evaluate(smoke_config(tmp_path, f"data.dir={tmp_path}"), tmp_path / "run")
+
+
+@pytest.fixture(scope="module")
+def smoke_run(tmp_path_factory):
+    """A finished two-epoch smoke run, to copy and damage."""
+    tmp_path = tmp_path_factory.mktemp("smoke")
+    train_and_evaluate(smoke_config(tmp_path, "train.epochs=2"), tmp_path / "run")
+    return tmp_path
+
+
+def test_resume_after_a_kill_while_saving_the_last_checkpoint(smoke_run, tmp_path, monkeypatch):
+    config = smoke_config(smoke_run, "train.epochs=2")
+    straight = json.loads((smoke_run / "run" / "metrics.json").read_text())
+    real_save = ckpt.save
+
+    def killed_while_saving_last(folder, step, state, record):
+        if folder.name == "last" and step == 8:  # epoch 2: best/8 is saved, last/8 is not
+            (folder / f"{step}.orbax-checkpoint-tmp" / "state").mkdir(parents=True)
+            raise KeyboardInterrupt
+        real_save(folder, step, state, record)
+
+    monkeypatch.setattr(training.ckpt, "save", killed_while_saving_last)
+    with pytest.raises(KeyboardInterrupt):
+        train_and_evaluate(config, tmp_path / "resumed")
+    assert ckpt.latest_step(tmp_path / "resumed" / "checkpoints" / "best") == 8
+    monkeypatch.setattr(training.ckpt, "save", real_save)
+    resumed = train_and_evaluate(config | {"train": config["train"] | {"resume": True}},
+                                 tmp_path / "resumed")
+    for key in ("val_accuracy", "test_accuracy", "test_loss", "epochs", "steps", "confusion"):
+        assert resumed[key] == straight[key], key
+    assert not list((tmp_path / "resumed" / "checkpoints").rglob("*.orbax-checkpoint-tmp*"))
+
+
+def _largest_file(folder):
+    return max((p for p in folder.rglob("*") if p.is_file()), key=lambda p: p.stat().st_size)
+
+
+def _copy_run(smoke_run, tmp_path):
+    shutil.copytree(smoke_run / "run", tmp_path / "run")
+    return tmp_path / "run"
+
+
+def test_a_checkpoint_overwritten_in_place_is_named_on_resume(smoke_run, tmp_path):
+    run = _copy_run(smoke_run, tmp_path)
+    damaged = _largest_file(run / "checkpoints" / "last" / "8" / "state")
+    data = bytearray(damaged.read_bytes())
+    data[len(data) // 2] ^= 0xFF
+    damaged.write_bytes(data)
+    metrics = (run / "metrics.json").read_text()
+    config = smoke_config(smoke_run, "train.epochs=3", "train.resume=true")
+    with pytest.raises(InputError, match=f"{damaged}.*checksum"):
+        train_and_evaluate(config, run)
+    assert (run / "metrics.json").read_text() == metrics
+
+
+@pytest.mark.parametrize("checkpoint", ["smoke", "pretrained"])
+def test_a_truncated_checkpoint_is_named_by_load_classifier(smoke_run, tmp_path, checkpoint):
+    if checkpoint == "smoke":  # with checksums
+        folder = _copy_run(smoke_run, tmp_path) / "checkpoints" / "best"
+    else:  # older, without checksums: Orbax's own error, in one line
+        folder = tmp_path / "default"
+        shutil.copytree(ckpt.PRETRAINED / "default", folder)
+    damaged = _largest_file(folder)
+    os.truncate(damaged, damaged.stat().st_size // 2)
+    with pytest.raises(InputError, match=str(folder)) as error:
+        ckpt.load_classifier(folder)
+    assert "\n" not in str(error.value)
+
+
+def test_checkpoints_without_checksums_still_load(smoke_run, tmp_path):
+    folder = _copy_run(smoke_run, tmp_path) / "checkpoints" / "best"
+    for checksums in folder.rglob(ckpt.CHECKSUMS):
+        checksums.unlink()
+    assert ckpt.load_classifier(folder)[1]["step"] == 8
+
+
+def test_a_non_finite_training_loss_stops_the_run(smoke_run, tmp_path, monkeypatch):
+    real_step = training.train_step
+
+    def diverging_step(model, optimizer, voxels, labels):
+        loss, accuracy = real_step(model, optimizer, voxels, labels)
+        return loss * float("nan"), accuracy
+
+    monkeypatch.setattr(training, "train_step", diverging_step)
+    with pytest.raises(InputError, match=r"^training loss is nan at epoch 1 step 0$"):
+        train_and_evaluate(smoke_config(smoke_run), tmp_path / "run")
+    assert not (tmp_path / "run" / "metrics.json").exists()
+    assert ckpt.latest_step(tmp_path / "run" / "checkpoints" / "last") is None
+
+
+@pytest.mark.parametrize(("override", "message"), [
+    ("optim.learning_rate=-1", r"optim.learning_rate=-1 must be a number > 0"),
+    ("optim.learning_rate=nan", r"optim.learning_rate=nan must be a number > 0"),
+    ("optim.learning_rate=inf", r"optim.learning_rate=inf must be a number > 0"),
+    ("train.epochs=0", r"train.epochs=0 must be an integer >= 1"),
+    ("train.epochs=1.5", r"train.epochs=1.5 must be an integer >= 1"),
+    ("train.log_every=0", r"train.log_every=0 must be an integer >= 1"),
+    ("train.target_accuracy=0", r"train.target_accuracy=0 must be in \(0, 1\] or null"),
+    ("train.target_accuracy=1.5", r"train.target_accuracy=1.5 must be in \(0, 1\] or null"),
+    ("train.batch_size=0", r"train.batch_size=0 must be a positive multiple"),
+    ("train.eval_batch_size=-16", r"train.eval_batch_size=-16 must be a positive multiple"),
+    ("optim.weight_decay=-0.1", r"optim.weight_decay=-0.1 must be a number >= 0"),
+    ("optim.b1=1", r"optim.b1=1 must be in \[0, 1\)"),
+    ("optim.b2=-0.5", r"optim.b2=-0.5 must be in \[0, 1\)"),
+    ("optim.warmup_epochs=-1", r"optim.warmup_epochs=-1 must be a number >= 0"),
+    ("+optim.momentum=-0.9", r"optim.momentum=-0.9 must be a number >= 0"),
+    ("+optim.lr=0.1", r"unknown key optim.lr \(known: "),
+    ("+train.epoch=3", r"unknown key train.epoch \(known: "),
+])
+def test_bad_training_settings_are_named_before_anything_is_written(smoke_run, tmp_path,
+                                                                    override, message):
+    config = smoke_config(smoke_run, override)
+    with pytest.raises(InputError, match=f"^{message}"):
+        training.prepare(config, tmp_path / "run")
+    with pytest.raises(InputError, match=f"^{message}"):
+        train_and_evaluate(config, tmp_path / "run")
+    assert not (tmp_path / "run").exists()
