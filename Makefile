@@ -5,7 +5,7 @@ PY := $(VENV)/bin/python
 # Open3D's wheel loads these at import time (libusb and the GL/X11 stack even without a screen).
 SYSTEM_PACKAGES := libusb-1.0-0 libgl1 libegl1 libx11-6 libgomp1
 
-.PHONY: setup system-packages demo test clean
+.PHONY: setup system-packages demo test test-fast clean
 
 setup: system-packages $(VENV)/.installed
 
@@ -35,6 +35,11 @@ demo: setup
 test: setup
 	$(PY) -m ruff check .
 	$(PY) -m pytest
+
+# While working: everything but the tests marked slow (under 90 s on 2 cores).
+test-fast: setup
+	$(PY) -m ruff check .
+	$(PY) -m pytest -m "not slow"
 
 clean:
 	rm -rf $(VENV) outputs multirun data .pytest_cache .ruff_cache

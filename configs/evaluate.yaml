@@ -3,7 +3,7 @@
 # own recipe and on generated scenes, so it runs on a fresh machine.
 defaults:
   - _self_
-  - chain: default    # the pipeline's parameters (and sensor=kinect|laser)
+  - scene_pipeline: default  # the pipeline's parameters (and lengths=kinect|laser)
   - override hydra/job_logging: disabled
 
 checkpoint: default   # the shipped model, or a training run's folder

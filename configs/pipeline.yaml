@@ -1,8 +1,8 @@
 # python -m pipeline input=PATH: scenes to objects, classes, primitives and grasping points.
-# Parameters: chain/default.yaml; lengths from sensor=kinect (default) or sensor=laser.
+# Parameters: scene_pipeline/default.yaml; lengths from lengths=kinect (default) or lengths=laser.
 defaults:
   - _self_
-  - chain: default
+  - scene_pipeline: default
   - override hydra/job_logging: disabled
 
 input: null

@@ -26,7 +26,7 @@ class ThesisNet(nnx.Module):
     All ReLU, SAME padding, convolution stride 1, pooling stride = its size.
     """
 
-    def __init__(self, *, grid: int = 30, num_classes: int = 4,
+    def __init__(self, *, grid: int, num_classes: int,
                  channels: Sequence[int] = (10, 30, 40), kernels: Sequence[int] = (5, 5, 3),
                  pools: Sequence[int] = (3, 2), dense: int = 180,
                  ops: Ops = XLA, rngs: nnx.Rngs):
@@ -56,7 +56,7 @@ class VoxNet(nnx.Module):
     """VoxNet (Maturana & Scherer 2015) on an s^3 grid: conv 5^3/2 x32, conv 3^3 x32, pool 2,
     dense 128, with leaky ReLUs (0.1) and dropout as in the paper (0.2, 0.3, 0.4)."""
 
-    def __init__(self, *, grid: int = 30, num_classes: int = 4, filters: int = 32,
+    def __init__(self, *, grid: int, num_classes: int, filters: int = 32,
                  dense: int = 128, dropout: Sequence[float] = (0.2, 0.3, 0.4),
                  ops: Ops = XLA, rngs: nnx.Rngs):
         self.conv1 = nnx.Conv(1, filters, (5, 5, 5), strides=2, padding="VALID",
@@ -101,7 +101,7 @@ class ResidualBlock(nnx.Module):
 class ResNet3D(nnx.Module):
     """A small residual 3D CNN: a 5^3 stem, max-pool 2, residual stages, global average pooling."""
 
-    def __init__(self, *, grid: int = 30, num_classes: int = 4, stem: int = 16,
+    def __init__(self, *, grid: int, num_classes: int, stem: int = 16,
                  stages: Sequence[int] = (32, 64), dropout: float = 0.2,
                  ops: Ops = XLA, rngs: nnx.Rngs):
         del grid  # global pooling makes the network independent of the grid size
@@ -131,7 +131,7 @@ class MultiViewNet(nnx.Module):
     order, go through a dense layer.
     """
 
-    def __init__(self, *, grid: int = 30, num_classes: int = 4,
+    def __init__(self, *, grid: int, num_classes: int,
                  channels: Sequence[int] = (32, 64), dense: int = 128, dropout: float = 0.3,
                  rngs: nnx.Rngs, ops: Ops = XLA):
         del ops  # 2D layers only: XLA's are fast everywhere

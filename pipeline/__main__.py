@@ -1,6 +1,6 @@
 """Hydra entry point: scanned scenes to classified objects and grasping points.
 
-    python -m pipeline input=PATH [checkpoint=default] [merge=true] [sensor=kinect|laser]
+    python -m pipeline input=PATH [checkpoint=default] [merge=true] [lengths=kinect|laser]
 
 PATH is a cloud file, a folder (each cloud file one scene) or a list `[a.pcd,b.pcd]`; with
 `merge=true` a list is several views of one scene. Each scene's result.json, PLY files and PNG

@@ -9,6 +9,8 @@ from nbclient import NotebookClient
 
 from tests.helpers import REPO
 
+pytestmark = pytest.mark.slow  # each notebook runs in a kernel
+
 NOTEBOOKS = sorted(p.name for p in (REPO / "notebooks").glob("*.ipynb"))
 SMALL = {"VOXGRASP_SHAPES_PER_CLASS": "8"}
 

@@ -8,6 +8,8 @@ import yaml
 
 from tests.helpers import REPO, run_script
 
+pytestmark = pytest.mark.slow  # sweeps of training jobs, a SLURM cluster
+
 
 def _sweep(tmp_path, name, *overrides):
     return run_script(REPO / "train.py", "-m", "experiment=smoke", f"data.cache={tmp_path}/cache",

@@ -7,6 +7,8 @@ import pytest
 
 from tests.helpers import REPO, run_script
 
+pytestmark = pytest.mark.slow  # train.py in subprocesses
+
 
 def _train(tmp_path, *overrides, env=None, flags=()):
     return run_script(REPO / "train.py", *flags, "experiment=smoke",

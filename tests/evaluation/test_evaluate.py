@@ -7,6 +7,8 @@ import pytest
 from shapes.dataset import write_dataset
 from tests.helpers import REPO, run_script
 
+pytestmark = pytest.mark.slow  # evaluate.py in subprocesses
+
 EVALUATE = REPO / "evaluate.py"
 REAL = REPO.parent / "shared" / "real"
 SMALL = ("synthetic.test_size=40", "synthetic.scenes=1", "calibration_size=100")

@@ -19,6 +19,7 @@ def test_the_thesis_net_has_the_hand_counted_parameters():
     assert _count(model) == sum(conv) + sum(dense) == 972_134
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", MODELS)
 def test_every_model_maps_grids_to_logits_and_learns(name):
     rngs = nnx.Rngs(params=0, dropout=1)

@@ -89,6 +89,7 @@ def test_a_run_writes_metrics_checkpoints_and_tensorboard(tmp_path):
             "test/confusion", "hparams/test_accuracy"} <= tags
 
 
+@pytest.mark.slow
 def test_resume_ends_with_the_metrics_of_an_uninterrupted_run(tmp_path, monkeypatch):
     config = smoke_config(tmp_path, "train.epochs=2")
     straight = train_and_evaluate(config, tmp_path / "straight")
@@ -113,6 +114,7 @@ def test_resume_ends_with_the_metrics_of_an_uninterrupted_run(tmp_path, monkeypa
         [h["val_loss"] for h in straight["history"]]
 
 
+@pytest.mark.slow
 def test_the_same_seed_gives_the_same_metrics(tmp_path):
     first = train_and_evaluate(smoke_config(tmp_path), tmp_path / "a")
     second = train_and_evaluate(smoke_config(tmp_path), tmp_path / "b")

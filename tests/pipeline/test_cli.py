@@ -14,6 +14,7 @@ from tests.helpers import run_module
 from tests.pipeline.test_segmentation import _box_surface, _plane, _sphere
 
 
+@pytest.mark.slow
 def test_a_folder_of_scenes_gives_a_result_per_scene(tmp_path):
     scenes = tmp_path / "scenes"
     scenes.mkdir()
@@ -52,6 +53,7 @@ def test_a_folder_of_scenes_gives_a_result_per_scene(tmp_path):
         assert sorted(p.name for p in (run / name).iterdir()) == ["result.json"]
 
 
+@pytest.mark.slow
 def test_a_run_with_no_scene_done_fails(tmp_path):
     (tmp_path / "broken.pcd").write_text("not a cloud")
     result = run_module("pipeline", f"input={tmp_path / 'broken.pcd'}",
@@ -66,6 +68,7 @@ def test_a_run_with_no_scene_done_fails(tmp_path):
     ("scene.tolerance=0", "scene.tolerance must be > 0, got 0"),
     ("voxel_size=abc", "voxel_size must be a number, got 'abc'"),
 ])
+@pytest.mark.slow
 def test_a_wrong_config_value_stops_the_run_before_its_first_scene(tmp_path, override, message):
     (tmp_path / "scene.xyz").write_text("0 0 0\n1 0 0\n0 1 0\n")
     result = run_module("pipeline", f"input={tmp_path / 'scene.xyz'}", override,
@@ -99,6 +102,7 @@ def test_a_scene_folder_lies_inside_the_run_folder(tmp_path):
             scene_folder(run, name)
 
 
+@pytest.mark.slow
 def test_input_is_required(tmp_path):
     result = run_module("pipeline", cwd=tmp_path)
     assert result.returncode != 0 and "error: input=PATH is required" in result.stderr

@@ -64,7 +64,7 @@ def test_objects_are_classified_fitted_and_gripped(segmented):
 def test_the_laser_preset_segments_a_scene_at_the_thesis_scale():
     # The same kind of scene 2.5 times larger (objects 15-50 cm on a sand-like floor).
     scene = make_scene(np.random.default_rng(7), SceneSpec(objects=3, bumps=0.004))
-    laser = pipeline_spec("sensor=laser")
+    laser = pipeline_spec("lengths=laser")
     assert laser.voxel_size == 0.01 and laser.scene.aligned_deg == 20.0
     cloud = voxel_downsample(Cloud(scene.points * 2.5, {"object_id": scene.object_id}),
                              laser.voxel_size)

@@ -30,6 +30,7 @@ def test_overrides_choose_seed_sizes_and_proportions():
     assert custom.proportions == {"cube": 8, "cylinder": 8, "cone": 10, "sphere": 0}
 
 
+@pytest.mark.slow
 def test_generate_writes_a_dataset_and_a_summary(tmp_path):
     out = tmp_path / "data"
     result = run_module("shapes.generate", f"out={out}", "splits.train=24", "splits.val=8",
@@ -53,6 +54,7 @@ def test_generate_writes_a_dataset_and_a_summary(tmp_path):
     ("voxel.size=4", "voxel.size must be an integer >= 8"),
     ("format=ply", "format must be one of voxels, points, both"),
 ])
+@pytest.mark.slow
 def test_bad_input_is_one_line_and_writes_nothing(tmp_path, override, message):
     out = tmp_path / "data"
     result = run_module("shapes.generate", f"out={out}", override, cwd=tmp_path)
@@ -62,6 +64,7 @@ def test_bad_input_is_one_line_and_writes_nothing(tmp_path, override, message):
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_unwritable_out_is_named(tmp_path):
     (tmp_path / "file").write_text("")
     result = run_module("shapes.generate", f"out={tmp_path}/file/data", cwd=tmp_path)

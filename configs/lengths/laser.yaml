@@ -11,4 +11,4 @@ scene:
   min_object: 200
   aligned_deg: 20.0   # sand ripples tilt the floor's normals more than a table's
 parts:
-  normal_radius: 0.025
+  normal_radius: ${scene.normal_radius}  # region growing's normals: the scene's

@@ -1,12 +1,14 @@
 # @package _global_
 # The scene pipeline's parameters (pipeline.scene.PipelineSpec), shared by pipeline.yaml and
-# evaluate.yaml. Lengths, in metres, come from the sensor preset (sensor/*.yaml), which overrides
-# the values here: sensor=kinect (tabletop depth camera, the default) or sensor=laser.
+# evaluate.yaml. Lengths, in metres, come from the preset of the scans' length scale
+# (lengths/*.yaml), which sets them: lengths=kinect (tabletop depth camera, the default) or
+# lengths=laser. Every value here and there equals the dataclass default it configures (a test
+# checks it), so the code and the configs cannot drift apart.
 defaults:
   - _self_
-  - /sensor: kinect
+  - /lengths: kinect
 
-scene:                # pipeline.segmentation.SceneSpec (and sensor/*.yaml)
+scene:                # pipeline.segmentation.SceneSpec (and lengths/*.yaml)
   don_max: 0.1        # points at most this DoN are smooth (|DoN| lies in 0..1)
   min_background: 100 # points: the smallest support surface
   aligned: 0.8        # the thesis' background test: >= 80 % of normals aligned...

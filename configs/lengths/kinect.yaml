@@ -9,4 +9,4 @@ scene:
   margin: 0.01        # objects start this far above the support plane (its noise and bumps)
   min_object: 200     # points: a 4 cm face at 4 mm
 parts:
-  normal_radius: 0.01
+  normal_radius: ${scene.normal_radius}  # region growing's normals: the scene's
