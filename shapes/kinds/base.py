@@ -1,4 +1,8 @@
-"""What a shape kind is (`Kind`), and the geometry several kinds share.
+"""What a shape kind is, and the geometry several kinds share.
+
+`ShapeKind` is what the generator needs of every kind, primitive or not: its name, the class it is
+labelled as and how it tilts in an attitude. `Kind` is a primitive kind (the four classes): a unit
+mesh scaled by `dims`, its ideal surface, and what the pipeline fits, publishes and grasps.
 
 A primitive's local frame has its axis (cylinder, cone) along z and the centre of its bounding box
 at the origin; `dims` are the full extents along local x, y, z. Methods that take a `primitive`
@@ -41,19 +45,16 @@ def inertia_frame(points: np.ndarray) -> InertiaFrame:
     return InertiaFrame(centre, axes, centre + ((low + high) / 2) @ axes, high - low)
 
 
-class Kind(ABC):
-    """One kind of shape. Subclasses set `name` and implement the abstract methods."""
+class ShapeKind(ABC):
+    """One kind of shape the generator draws. Subclasses set `name`; `label` is the class it is
+    labelled as."""
 
     name: str = ""
 
-    # --- the generator ---------------------------------------------------------------------
+    @property
     @abstractmethod
-    def make_unit_mesh(self):
-        """An Open3D TriangleMesh with unit dims, and the shift that centres its bounding box."""
-
-    @abstractmethod
-    def sample_dims(self, rng: np.random.Generator, spec) -> np.ndarray:
-        """Random full extents (x, y, z) from a `shapes.primitives.PrimitiveSpec`."""
+    def label(self) -> str:
+        """The class name a shape of this kind is labelled with."""
 
     def tilt(self, attitude: str, dims, rng: np.random.Generator, spec) -> float:
         """The angle of the local z axis from the world's up in an attitude: standing upright,
@@ -63,6 +64,24 @@ class Kind(ABC):
         if attitude == "tipped":
             return math.radians(rng.uniform(*spec.tipped_deg))
         return math.pi / 2
+
+
+class Kind(ShapeKind):
+    """A primitive kind, labelled as itself. Subclasses set `name` and implement the abstract
+    methods."""
+
+    @property
+    def label(self) -> str:
+        return self.name
+
+    # --- the generator ---------------------------------------------------------------------
+    @abstractmethod
+    def make_unit_mesh(self):
+        """An Open3D TriangleMesh with unit dims, and the shift that centres its bounding box."""
+
+    @abstractmethod
+    def sample_dims(self, rng: np.random.Generator, spec) -> np.ndarray:
+        """Random full extents (x, y, z) from a `shapes.primitives.PrimitiveSpec`."""
 
     @abstractmethod
     def surface_distance(self, local: np.ndarray, dims: np.ndarray) -> np.ndarray:
