@@ -1,8 +1,9 @@
-"""Primitives placed in the world: the ranges they are drawn from, a resting pose on the floor.
+"""Shapes placed in the world: the ranges they are drawn from, a resting pose on the floor.
 
-What differs between kinds of shape (mesh, dimensions, surface distance, ...) is in
+A `Primitive` is one of the four classes, a `Negative` a shape of a negative family (labelled
+`other`). What differs between kinds of shape (mesh, dimensions, surface distance, ...) is in
 `shapes.kinds`; see there for the local frame and `dims`. The world frame has the floor at
-z = 0 with z up; every sampled primitive rests on the floor, centred above the origin.
+z = 0 with z up; every sampled shape rests on the floor, centred above the origin.
 """
 
 import math
@@ -11,7 +12,17 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from shapes.errors import InputError
-from shapes.kinds import CLASSES, Kind, get_kind
+from shapes.kinds import (
+    CLASSES,
+    KINDS,
+    NEGATIVES,
+    OPEN_SET_CLASSES,
+    Kind,
+    NegativeKind,
+    ShapeKind,
+    get_kind,
+    get_negative,
+)
 
 ATTITUDES = ("standing", "lying", "tipped")
 
@@ -20,12 +31,12 @@ ATTITUDES = ("standing", "lying", "tipped")
 class PrimitiveSpec:
     """Ranges the random primitives are drawn from (lengths in metres, angles in degrees).
 
-    size: the largest extent of the shape.
+    size: the largest extent of the shape (of a negative's too).
     box_aspect: each of a box's two shorter sides over its longest (log-uniform).
     cube_probability: chance that a box is an exact cube.
     cylinder_aspect, cone_aspect: height over diameter (log-uniform).
     attitude: relative weights of standing (axis up), lying (on its side) and tipped (leaning on
-        an edge, the axis tilted by an angle drawn from tipped_deg).
+        an edge, the axis tilted by an angle drawn from tipped_deg); for negatives too.
     """
 
     size: tuple[float, float] = (0.05, 0.30)
@@ -103,6 +114,59 @@ def sample_primitive(kind: str, rng: np.random.Generator, spec: PrimitiveSpec) -
     """A random primitive of class `kind` resting on the floor in a random attitude and yaw."""
     shape = get_kind(kind)
     dims = shape.sample_dims(rng, spec)
+    rotation, translation = _resting_pose(shape, dims, shape.unit_mesh[0] * dims, rng, spec)
+    return Primitive(kind, dims, rotation, translation)
+
+
+@dataclass(frozen=True)
+class Negative:
+    """A shape of a negative family placed in the world: its own mesh in its local frame (centred
+    on its bounding box, `dims` the box's extents); world = rotation @ local + translation."""
+
+    kind: str
+    vertices: np.ndarray
+    triangles: np.ndarray
+    dims: np.ndarray
+    rotation: np.ndarray
+    translation: np.ndarray
+
+    @property
+    def shape(self) -> NegativeKind:
+        return get_negative(self.kind)
+
+    @property
+    def label(self) -> int:
+        return OPEN_SET_CLASSES.index(self.shape.label)
+
+    def mesh(self) -> tuple[np.ndarray, np.ndarray]:
+        """World-frame triangle mesh: float32 vertices (V x 3), uint32 triangles (T x 3)."""
+        world = self.vertices @ self.rotation.T + self.translation
+        return world.astype(np.float32), self.triangles
+
+
+def sample_negative(family: str, rng: np.random.Generator, spec: PrimitiveSpec) -> Negative:
+    """A random shape of a negative family resting on the floor in a random attitude and yaw."""
+    shape = get_negative(family)
+    vertices, triangles = shape.local_mesh(rng, spec)
+    dims = vertices.max(axis=0) - vertices.min(axis=0)
+    rotation, translation = _resting_pose(shape, dims, vertices, rng, spec)
+    return Negative(family, vertices, triangles, dims, rotation, translation)
+
+
+def sample_shape(name: str, rng: np.random.Generator,
+                 spec: PrimitiveSpec) -> Primitive | Negative:
+    """A random shape of a primitive class or of a negative family, by its name."""
+    if name in NEGATIVES:
+        return sample_negative(name, rng, spec)
+    if name not in KINDS:
+        raise InputError(f"unknown shape {name!r} (known: {', '.join([*KINDS, *NEGATIVES])})")
+    return sample_primitive(name, rng, spec)
+
+
+def _resting_pose(shape: ShapeKind, dims: np.ndarray, local: np.ndarray,
+                  rng: np.random.Generator, spec: PrimitiveSpec):
+    """A random attitude and yaw for a shape with local-frame vertices `local`, and the
+    translation that sets it on the floor: rotation, translation."""
     names = list(spec.attitude)
     weights = np.array([spec.attitude[n] for n in names], dtype=float)
     attitude = names[rng.choice(len(names), p=weights / weights.sum())]
@@ -110,9 +174,8 @@ def sample_primitive(kind: str, rng: np.random.Generator, spec: PrimitiveSpec) -
     spin = rng.uniform(0, 2 * math.pi)
     yaw = rng.uniform(0, 2 * math.pi)
     rotation = _rot_z(yaw) @ _rot_x(tilt) @ _rot_z(spin)
-    vertices = (shape.unit_mesh[0] * dims) @ rotation.T
-    translation = np.array([0.0, 0.0, -vertices[:, 2].min()])
-    return Primitive(kind, dims, rotation, translation)
+    translation = np.array([0.0, 0.0, -(local @ rotation.T)[:, 2].min()])
+    return rotation, translation
 
 
 def _rot_x(angle: float) -> np.ndarray:

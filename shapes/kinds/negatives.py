@@ -1,0 +1,310 @@
+"""Negative families: shapes that are none of the four classes, all labelled `other`.
+
+Each family builds a mesh from random parameters, so unlike a primitive its geometry is not a unit
+mesh scaled by dims: `NegativeKind.local_mesh` gives a new one per shape, centred on its bounding
+box, its largest extent drawn from the primitives' size range. A family's axis of symmetry, if it
+has one, is local z, so the attitudes (standing, lying, tipped) mean what they mean for a cylinder.
+
+Every family names its `trait`, the geometric fact that tells it apart from the four primitives
+(TRAITS); tests/shapes/test_negatives.py checks each family has it and the primitives do not.
+"""
+
+import math
+from abc import abstractmethod
+
+import numpy as np
+
+from shapes.kinds.base import ShapeKind
+
+OTHER = "other"
+TRAITS = {
+    "hole": "a line through its centre misses it (a ring)",
+    "open": "a cavity open to one side: a line through its centre meets it only past the centre",
+    "concave": "far from convex: its volume well below its convex hull's",
+    "bumpy": "round, but its radius about its best-fit sphere varies by 15 % or more",
+    "slanted": "planar faces meeting at angles no box has",
+    "thin": "thinner than any box or cylinder the primitives' ranges give",
+}
+SEGMENTS = 48  # around a circle, as the primitives' meshes have
+
+
+class NegativeKind(ShapeKind):
+    """A negative family. Subclasses set `name` and `trait` (a key of TRAITS) and implement
+    `build`."""
+
+    label = OTHER
+    trait: str = ""
+
+    @abstractmethod
+    def build(self, rng: np.random.Generator):
+        """A random closed Open3D TriangleMesh of the family, at any scale and position."""
+
+    def local_mesh(self, rng: np.random.Generator, spec) -> tuple[np.ndarray, np.ndarray]:
+        """Float vertices (V x 3) and uint32 triangles of a random shape of the family, centred on
+        its bounding box, its largest extent drawn uniformly from spec.size (a PrimitiveSpec)."""
+        size = rng.uniform(*spec.size)
+        mesh = self.build(rng)
+        vertices = np.asarray(mesh.vertices)
+        low, high = vertices.min(axis=0), vertices.max(axis=0)
+        vertices = (vertices - (low + high) / 2) * (size / (high - low).max())
+        return vertices, np.asarray(mesh.triangles, dtype=np.uint32)
+
+
+class Torus(NegativeKind):
+    """A ring: the tube's radius 15-45 % of the ring's, so the hole is at least as wide as the
+    tube."""
+
+    name = "torus"
+    trait = "hole"
+
+    def build(self, rng):
+        import open3d as o3d
+
+        return o3d.geometry.TriangleMesh.create_torus(
+            1.0, rng.uniform(0.15, 0.45), radial_resolution=SEGMENTS, tubular_resolution=16)
+
+
+class Bowl(NegativeKind):
+    """A spherical cap of shell, from a shallow dish to a hemisphere, open at the top."""
+
+    name = "bowl"
+    trait = "open"
+
+    def build(self, rng):
+        # The rim's angle from the bottom, seen from the sphere's centre.
+        opening = math.radians(rng.uniform(55.0, 90.0))
+        inner = 1.0 - rng.uniform(0.04, 0.1)
+        outer_arc = [(math.sin(a), 1.0 - math.cos(a)) for a in np.linspace(0, opening, 13)]
+        inner_arc = [(inner * math.sin(a), 1.0 - inner * math.cos(a))
+                     for a in np.linspace(opening, 0, 13)]
+        return lathe(outer_arc + inner_arc)
+
+
+class Cup(NegativeKind):
+    """A cylindrical shell with a bottom, open at the top: height 0.4-1.5 diameters."""
+
+    name = "cup"
+    trait = "open"
+
+    def build(self, rng):
+        height = 2.0 * rng.uniform(0.4, 1.5)
+        wall = rng.uniform(0.04, 0.1)
+        return lathe([(0.0, 0.0), (1.0, 0.0), (1.0, height), (1.0 - wall, height),
+                      (1.0 - wall, wall), (0.0, wall)])
+
+
+class LBracket(NegativeKind):
+    """Two plates glued edge to face in an L: a base and an upright at one end of it."""
+
+    name = "l_bracket"
+    trait = "concave"
+
+    def build(self, rng):
+        width, thickness, height = bracket_sizes(rng)
+        return box((1.0, width, thickness)) + box((thickness, width, height - thickness),
+                                                 (0.0, 0.0, thickness))
+
+
+class TBracket(NegativeKind):
+    """An upside-down T: a base plate with an upright glued along its middle."""
+
+    name = "t_bracket"
+    trait = "concave"
+
+    def build(self, rng):
+        width, thickness, height = bracket_sizes(rng)
+        return box((1.0, width, thickness)) + box((thickness, width, height - thickness),
+                                                 ((1.0 - thickness) / 2, 0.0, thickness))
+
+
+class Wedge(NegativeKind):
+    """A triangular prism: its cross-section's slope rises 17-67 degrees from the base."""
+
+    name = "wedge"
+    trait = "slanted"
+
+    def build(self, rng):
+        apex, height, width = rng.uniform(0.0, 0.5), rng.uniform(0.3, 1.2), rng.uniform(0.3, 1.0)
+        section = [(0.0, 0.0), (1.0, 0.0), (apex, height)]
+        return convex([(x, y, z) for x, z in section for y in (0.0, width)])
+
+
+class Pyramid(NegativeKind):
+    """A square pyramid, its faces 39-72 degrees from the base."""
+
+    name = "pyramid"
+    trait = "slanted"
+
+    def build(self, rng):
+        base = [(x, y, 0.0) for x in (-0.5, 0.5) for y in (-0.5, 0.5)]
+        return convex([*base, (0.0, 0.0, rng.uniform(0.4, 1.5))])
+
+
+class Tetrahedron(NegativeKind):
+    """A regular tetrahedron stretched along each axis by 0.6-1."""
+
+    name = "tetrahedron"
+    trait = "slanted"
+
+    def build(self, rng):
+        corners = np.array([[1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1]], dtype=float)
+        return convex(corners * rng.uniform(0.6, 1.0, 3))
+
+
+class Blob(NegativeKind):
+    """A sphere displaced along its radius by a few random low-frequency waves: the radius about
+    its centre varies by 25-45 % of its mean."""
+
+    name = "blob"
+    trait = "bumpy"
+
+    def build(self, rng):
+        import open3d as o3d
+
+        mesh = o3d.geometry.TriangleMesh.create_sphere(1.0, resolution=24)
+        directions = np.asarray(mesh.vertices)
+        waves = rng.normal(size=(4, 3))
+        waves /= np.linalg.norm(waves, axis=1, keepdims=True)
+        noise = sum(rng.normal() * np.sin(rng.uniform(1.5, 3.5) * (directions @ wave)
+                                          + rng.uniform(0, 2 * math.pi)) for wave in waves)
+        # Its part linear in the direction only moves the centre: without it, no sphere fits.
+        noise -= directions @ np.linalg.lstsq(directions, noise, rcond=None)[0]
+        radius = 1.0 + rng.uniform(0.25, 0.45) * (noise - noise.mean()) / np.ptp(noise)
+        mesh.vertices = o3d.utility.Vector3dVector(directions * radius[:, None])
+        return mesh
+
+
+class Fragment(NegativeKind):
+    """A thin plate with an irregular outline (5-9 corners), 3-10 % as thick as it is wide."""
+
+    name = "fragment"
+    trait = "thin"
+
+    def build(self, rng):
+        corners = int(rng.integers(5, 10))
+        angles = (np.arange(corners) + rng.uniform(-0.3, 0.3, corners)) * 2 * math.pi / corners
+        outline = rng.uniform(0.5, 1.0, (corners, 1)) * np.stack([np.cos(angles),
+                                                                  np.sin(angles)], 1)
+        thickness = rng.uniform(0.03, 0.1) * np.ptp(outline, axis=0).max()
+        return extrude(outline, thickness)
+
+
+class BoxCylinder(NegativeKind):
+    """A box with a cylinder standing on its top face."""
+
+    name = "box_cylinder"
+    trait = "concave"
+
+    def build(self, rng):
+        import open3d as o3d
+
+        depth, height = rng.uniform(0.5, 1.0), rng.uniform(0.2, 0.6)
+        radius = rng.uniform(0.15, 0.3) * depth
+        length = rng.uniform(0.5, 1.2)
+        spot = rng.uniform([radius, radius], [1.0 - radius, depth - radius])
+        cylinder = o3d.geometry.TriangleMesh.create_cylinder(radius, length, SEGMENTS)
+        cylinder.translate((*spot, height + length / 2))
+        return box((1.0, depth, height)) + cylinder
+
+
+class SpherePair(NegativeKind):
+    """Two spheres touching, the smaller's radius 50-100 % of the larger's."""
+
+    name = "sphere_pair"
+    trait = "concave"
+
+    def build(self, rng):
+        import open3d as o3d
+
+        small = rng.uniform(0.5, 1.0)
+        second = o3d.geometry.TriangleMesh.create_sphere(small, resolution=24)
+        second.translate((1.0 + small, 0.0, 0.0))
+        return o3d.geometry.TriangleMesh.create_sphere(1.0, resolution=24) + second
+
+
+FAMILIES = (Torus, Bowl, Cup, LBracket, TBracket, Wedge, Pyramid, Tetrahedron, Blob, Fragment,
+            BoxCylinder, SpherePair)
+
+
+def bracket_sizes(rng) -> tuple[float, float, float]:
+    """A bracket's width (along its fold), plate thickness and height, its base 1 long."""
+    return rng.uniform(0.3, 1.0), rng.uniform(0.08, 0.2), rng.uniform(0.5, 1.0)
+
+
+def box(size, corner=(0.0, 0.0, 0.0)):
+    import open3d as o3d
+
+    return o3d.geometry.TriangleMesh.create_box(*size).translate(corner)
+
+
+def lathe(profile):
+    """The solid swept by a profile of (radius, z) points turned about the z axis. The profile
+    runs from a point on the axis to another one; they become the mesh's poles."""
+    rings = np.array(profile[1:-1], dtype=float)
+    angles = np.linspace(0, 2 * math.pi, SEGMENTS, endpoint=False)
+    around = np.stack([np.cos(angles), np.sin(angles)], 1)
+    ring_vertices = np.concatenate([np.c_[r * around, np.full(SEGMENTS, z)] for r, z in rings])
+    poles = np.array([[0.0, 0.0, profile[0][1]], [0.0, 0.0, profile[-1][1]]])
+    vertices = np.concatenate([poles, ring_vertices])
+    step = np.arange(SEGMENTS)
+    turn = (step + 1) % SEGMENTS
+
+    def ring(k):
+        return 2 + k * SEGMENTS
+
+    triangles = [np.stack([np.zeros(SEGMENTS, int), ring(0) + turn, ring(0) + step], 1),
+                 np.stack([np.ones(SEGMENTS, int), ring(len(rings) - 1) + step,
+                           ring(len(rings) - 1) + turn], 1)]
+    for k in range(len(rings) - 1):
+        a, b = ring(k) + step, ring(k) + turn
+        c, d = ring(k + 1) + turn, ring(k + 1) + step
+        triangles += [np.stack([a, b, c], 1), np.stack([a, c, d], 1)]
+    return outward(vertices, np.concatenate(triangles))
+
+
+def extrude(outline, thickness):
+    """A plate: a polygon (N x 2, star-shaped about the origin) extruded along z."""
+    count = len(outline)
+    vertices = np.concatenate([[[0.0, 0.0, 0.0], [0.0, 0.0, thickness]],
+                               np.c_[outline, np.zeros(count)],
+                               np.c_[outline, np.full(count, thickness)]])
+    step = np.arange(count)
+    turn = (step + 1) % count
+    bottom, top = 2 + step, 2 + count + step
+    bottom_next, top_next = 2 + turn, 2 + count + turn
+    triangles = np.concatenate([
+        np.stack([np.zeros(count, int), bottom_next, bottom], 1),
+        np.stack([np.ones(count, int), top, top_next], 1),
+        np.stack([bottom, bottom_next, top_next], 1),
+        np.stack([bottom, top_next, top], 1)])
+    return outward(vertices, triangles)
+
+
+def convex(points):
+    """The convex hull of `points` as a mesh."""
+    from scipy.spatial import ConvexHull
+
+    points = np.asarray(points, dtype=float)
+    hull = ConvexHull(points)
+    triangles = hull.simplices.copy()
+    # qhull does not order a facet's corners: turn each so its normal points away from the centre.
+    corners = points[triangles]
+    normals = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+    inward = np.einsum("ij,ij->i", normals, corners[:, 0] - points.mean(axis=0)) < 0
+    triangles[inward] = triangles[inward][:, ::-1]
+    return mesh_of(points, triangles)
+
+
+def outward(vertices, triangles):
+    """A mesh of a closed surface, its triangles turned so their normals point outward (a
+    positive enclosed volume)."""
+    corners = vertices[triangles]
+    volume = np.einsum("ij,ij->i", corners[:, 0], np.cross(corners[:, 1], corners[:, 2])).sum()
+    return mesh_of(vertices, triangles if volume > 0 else triangles[:, ::-1])
+
+
+def mesh_of(vertices, triangles):
+    import open3d as o3d
+
+    return o3d.geometry.TriangleMesh(o3d.utility.Vector3dVector(np.asarray(vertices, float)),
+                                     o3d.utility.Vector3iVector(np.asarray(triangles, np.int32)))
