@@ -1,9 +1,13 @@
-"""Datasets of partial-view voxelized primitives: sampling, parallel rendering, files on disk.
+"""Datasets of partial-view voxelized shapes: sampling, parallel rendering, files on disk.
+
+Shapes are the four primitive classes (labels 0-3) and, where the proportions give `other` a
+weight, shapes of negative families labelled `other` (label 4). Without `other` a dataset is what
+it was before negatives existed, byte for byte.
 
 Sample i of a split depends only on (seed, split, i): it can be rendered alone, and a dataset is
 byte-identical whatever the number of worker processes. A dataset folder holds `{split}.npz`
-(voxels, labels, classes), optionally `{split}_points.npz` (the points before voxelization), and
-`dataset.yaml`, written last: a folder without it is incomplete.
+(voxels, labels, classes: the class names the labels index), optionally `{split}_points.npz` (the
+points before voxelization), and `dataset.yaml`, written last: a folder without it is incomplete.
 """
 
 import contextlib
@@ -21,9 +25,10 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from shapes import CLASSES, InputError
+from shapes import InputError
 from shapes.atomic import atomic_path
-from shapes.primitives import Primitive, PrimitiveSpec, sample_primitive
+from shapes.kinds import NEGATIVES, OPEN_SET_CLASSES, OTHER, get_negative
+from shapes.primitives import Negative, Primitive, PrimitiveSpec, sample_shape
 from shapes.scanner import FLOOR_ID, ScannerSpec, random_camera, scan
 from shapes.voxelize import VoxelSpec, voxelize
 
@@ -53,12 +58,18 @@ class RimSpec:
 
 @dataclass(frozen=True)
 class DatasetSpec:
-    """Everything that determines a dataset's content."""
+    """Everything that determines a dataset's content.
+
+    proportions: relative weights of the classes, `other` (the negatives) included; a class left
+        out weighs 0.
+    negatives: the negative families an `other` shape is drawn from, uniformly.
+    """
 
     seed: int = 0
     splits: dict = field(default_factory=lambda: {"train": 3000, "val": 800, "test": 300})
     proportions: dict = field(
         default_factory=lambda: {"cube": 8, "cylinder": 8, "cone": 4, "sphere": 6})
+    negatives: tuple[str, ...] = tuple(NEGATIVES)
     views: tuple[int, int] = (1, 1)
     rim: RimSpec = field(default_factory=RimSpec)
     primitives: PrimitiveSpec = field(default_factory=PrimitiveSpec)
@@ -75,6 +86,7 @@ class DatasetSpec:
             if not isinstance(size, int) or size <= 0:
                 raise InputError(f"splits.{split} must be a positive integer, got {size!r}")
         class_weights(self.proportions)
+        _check_negatives(self.negatives)
         low, high = self.views
         if not 1 <= low <= high:
             raise InputError(f"views must be a range 1 <= low <= high, got {[low, high]}")
@@ -90,18 +102,25 @@ class DatasetSpec:
             if name not in {f.name for f in dataclasses.fields(cls)}:
                 continue
             values[name] = _build(nested[name], value, name) if name in nested else value
-        values = {k: tuple(v) if k == "views" else v for k, v in values.items()}
+        values = {k: tuple(v) if k in ("views", "negatives") and not isinstance(v, str) else v
+                  for k, v in values.items()}
         return cls(**values)
 
     def to_config(self) -> dict:
         return _plain(dataclasses.asdict(self))
 
+    @property
+    def classes(self) -> tuple[str, ...]:
+        """The class names its labels index: CLASSES, and `other` after them if it weighs > 0."""
+        return dataset_classes(self.proportions)
+
 
 @dataclass(frozen=True)
 class Sample:
-    """One rendered shape: its points (world frame, floor at z = 0), which are floor, its grid."""
+    """One rendered shape: its points (world frame, floor at z = 0), which are floor, its grid.
+    `primitive` is the shape scanned: a Primitive, or a Negative for the class `other`."""
 
-    primitive: Primitive
+    primitive: Primitive | Negative
     points: np.ndarray
     on_floor: np.ndarray
     voxels: np.ndarray
@@ -111,18 +130,36 @@ class Sample:
         return self.primitive.label
 
 
+def dataset_classes(proportions: Mapping) -> tuple[str, ...]:
+    """CLASSES, and `other` after them where the proportions give it a positive weight."""
+    return OPEN_SET_CLASSES[:len(class_weights(proportions))]
+
+
 def class_weights(proportions: Mapping) -> np.ndarray:
-    """The proportions as a weight per class in CLASSES order; missing classes weigh 0."""
-    unknown = set(proportions) - set(CLASSES)
+    """The proportions as a weight per class in CLASSES order, then `other`'s if it is positive;
+    missing classes weigh 0."""
+    unknown = set(proportions) - set(OPEN_SET_CLASSES)
     if unknown:
         raise InputError(f"unknown class {sorted(unknown)[0]!r} in proportions "
-                         f"(known: {', '.join(CLASSES)})")
-    weights = np.array([proportions.get(name, 0) for name in CLASSES], dtype=float)
+                         f"(known: {', '.join(OPEN_SET_CLASSES)})")
+    weights = np.array([proportions.get(name, 0) for name in OPEN_SET_CLASSES], dtype=float)
     if not np.isfinite(weights).all() or (weights < 0).any():
         raise InputError(f"proportions must be finite and >= 0, got {dict(proportions)}")
     if weights.sum() == 0:
         raise InputError("proportions are all zero: give at least one class a positive weight")
-    return weights
+    # Without `other` the weights, and so the labels, are those of the four-class datasets.
+    return weights if weights[-1] > 0 else weights[:-1]
+
+
+def _check_negatives(negatives):
+    if isinstance(negatives, str) or not negatives:
+        raise InputError(f"negatives must be a non-empty list of families "
+                         f"(known: {', '.join(NEGATIVES)}), got {negatives!r}")
+    for family in negatives:
+        get_negative(family)
+    repeated = sorted({f for f in negatives if negatives.count(f) > 1})
+    if repeated:
+        raise InputError(f"negatives lists {repeated[0]!r} more than once")
 
 
 def class_counts(total: int, proportions: Mapping) -> np.ndarray:
@@ -138,7 +175,7 @@ def class_counts(total: int, proportions: Mapping) -> np.ndarray:
 def split_labels(spec: DatasetSpec, split: str) -> np.ndarray:
     """The label of every sample of a split, in a seeded random order."""
     counts = class_counts(spec.splits[split], spec.proportions)
-    labels = np.repeat(np.arange(len(CLASSES)), counts)
+    labels = np.repeat(np.arange(len(counts)), counts)
     return np.random.default_rng([spec.seed, SPLITS.index(split)]).permutation(labels)
 
 
@@ -152,12 +189,16 @@ def generate_sample(spec: DatasetSpec, split: str, index: int) -> Sample:
 
 def _render_sample(spec: DatasetSpec, split: str, index: int, label: int) -> Sample:
     rng = np.random.default_rng([spec.seed, SPLITS.index(split), index + 1])
-    return render_shape(CLASSES[label], rng, spec)
+    name = spec.classes[label]
+    if name == OTHER:
+        name = spec.negatives[rng.integers(len(spec.negatives))]
+    return render_shape(name, rng, spec)
 
 
 def render_shape(kind: str, rng: np.random.Generator, spec: DatasetSpec) -> Sample:
-    """A random primitive of class `kind`, scanned from random viewpoints and voxelized."""
-    primitive = sample_primitive(kind, rng, spec.primitives)
+    """A random shape of a primitive class or negative family `kind`, scanned from random
+    viewpoints and voxelized."""
+    primitive = sample_shape(kind, rng, spec.primitives)
     vertices, triangles = primitive.mesh()
     target = (vertices.min(axis=0) + vertices.max(axis=0)) / 2
     radius = float(np.linalg.norm(vertices - target, axis=1).max())
@@ -273,17 +314,18 @@ def write_dataset(spec: DatasetSpec, out, fmt: str = "voxels", workers: int = 0,
     # A folder with the old dataset.yaml but some new files would look complete: remove it first.
     (out / "dataset.yaml").unlink(missing_ok=True)
     started = time.perf_counter()
+    classes = spec.classes
     splits = {}
     for name, split in iter_splits(spec, workers, points=fmt != "voxels", progress=progress):
         splits[name] = split
         if fmt != "points":
             _save_npz(out / f"{name}.npz", voxels=split.voxels, labels=split.labels,
-                      classes=np.array(CLASSES))
+                      classes=np.array(classes))
         if fmt != "voxels":
-            _save_npz(out / f"{name}_points.npz", **_points_arrays(split))
+            _save_npz(out / f"{name}_points.npz", **_points_arrays(split, classes))
     record = spec.to_config() | {
         "format": fmt,
-        "counts": {name: dict(zip(CLASSES, np.bincount(s.labels, minlength=len(CLASSES)).tolist(),
+        "counts": {name: dict(zip(classes, np.bincount(s.labels, minlength=len(classes)).tolist(),
                                   strict=True)) for name, s in splits.items()},
         "wall_s": round(time.perf_counter() - started, 3),
         "versions": versions(),
@@ -328,18 +370,24 @@ def versions(packages=DATA_PACKAGES) -> dict:
     return found
 
 
-def _points_arrays(split: Split) -> dict:
+def _points_arrays(split: Split, classes: tuple[str, ...]) -> dict:
+    """The points file's arrays. dims, rotation and translation place a primitive, or a
+    negative's bounding box in its own frame; with `other`, `family` names each shape's kind (its
+    class for a primitive)."""
     sizes = [len(p) for p in split.points]
-    return {
+    arrays = {
         "points": np.concatenate(split.points).astype(np.float32),
         "offsets": np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64),
         "on_floor": np.concatenate(split.on_floor).astype(np.uint8),
         "labels": split.labels,
-        "classes": np.array(CLASSES),
+        "classes": np.array(classes),
         "dims": np.stack([p.dims for p in split.primitives]),
         "rotation": np.stack([p.rotation for p in split.primitives]),
         "translation": np.stack([p.translation for p in split.primitives]),
     }
+    if OTHER in classes:
+        arrays["family"] = np.array([p.kind for p in split.primitives])
+    return arrays
 
 
 def _save_npz(path: Path, **arrays):

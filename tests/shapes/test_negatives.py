@@ -1,10 +1,12 @@
-"""Every negative family, walked through the registry: a new family is covered here without new
-test code."""
+"""Every negative family, walked through the registry (a new family is covered here without new
+test code), and datasets with the class `other`."""
 
 import numpy as np
 import pytest
+import yaml
 
 from shapes import CLASSES, InputError
+from shapes.dataset import DatasetSpec, class_counts, generate, split_labels, write_dataset
 from shapes.kinds import KINDS, NEGATIVES, OPEN_SET_CLASSES, OTHER, get_negative
 from shapes.kinds.negatives import TRAITS
 from shapes.primitives import PrimitiveSpec, sample_negative, sample_primitive
@@ -151,3 +153,73 @@ def test_primitives_lack_the_traits(trait):
             vertices, triangles = primitive.shape.unit_mesh
             assert not has_trait(vertices * primitive.dims, triangles), (trait, name)
 
+
+OPEN_SET = {"cube": 8, "cylinder": 8, "cone": 4, "sphere": 6, "other": 6}
+
+
+@pytest.mark.parametrize(("total", "expected"), [(32, [8, 8, 4, 6, 6]), (10, [3, 2, 1, 2, 2])])
+def test_other_is_label_4_in_its_proportion(total, expected):
+    assert class_counts(total, OPEN_SET).tolist() == expected
+    spec = DatasetSpec(seed=1, splits={"train": total}, proportions=OPEN_SET)
+    assert spec.classes == OPEN_SET_CLASSES
+    assert np.bincount(split_labels(spec, "train"), minlength=5).tolist() == expected
+
+
+def test_a_dataset_with_negatives_records_them(tmp_path):
+    spec = DatasetSpec(seed=2, splits={"train": 12}, negatives=("torus", "bowl"),
+                       proportions={"cube": 1, "sphere": 1, "other": 2})
+    split = write_dataset(spec, tmp_path, fmt="both", workers=1)["train"]
+    with np.load(tmp_path / "train.npz", allow_pickle=False) as data:
+        assert tuple(data["classes"]) == OPEN_SET_CLASSES
+        assert np.bincount(data["labels"], minlength=5).tolist() == [3, 0, 0, 3, 6]
+    with np.load(tmp_path / "train_points.npz", allow_pickle=False) as data:
+        family = data["family"]
+        assert set(family[data["labels"] == 4]) <= {"torus", "bowl"}
+        assert (family[data["labels"] < 4] == np.array(CLASSES)[data["labels"][data["labels"] < 4]]
+                ).all()
+        assert data["dims"].shape == (12, 3)
+    record = yaml.safe_load((tmp_path / "dataset.yaml").read_text())
+    assert record["counts"]["train"] == {"cube": 3, "cylinder": 0, "cone": 0, "sphere": 3,
+                                         "other": 6}
+    assert DatasetSpec.from_config(record) == spec
+    assert [p.kind for p in split.primitives] == family.tolist()
+
+
+def test_without_other_nothing_changes(small_spec, tmp_path):
+    """Zero weight for `other` (or none) and any choice of families give the same bytes."""
+    write_dataset(small_spec, tmp_path / "none", fmt="both", workers=1)
+    zero = DatasetSpec(seed=small_spec.seed, splits=small_spec.splits,
+                       proportions=small_spec.proportions | {"other": 0}, negatives=("torus",))
+    write_dataset(zero, tmp_path / "zero", fmt="both", workers=1)
+    for name in ("train.npz", "train_points.npz", "val.npz", "test.npz"):
+        assert (tmp_path / "none" / name).read_bytes() == (tmp_path / "zero" / name).read_bytes()
+    with np.load(tmp_path / "zero" / "train_points.npz", allow_pickle=False) as data:
+        assert tuple(data["classes"]) == CLASSES and "family" not in data
+
+
+def test_the_four_classes_draw_what_they_drew_before():
+    """The first labels of the thesis' test split, as the generator drew them before negatives."""
+    assert split_labels(DatasetSpec(), "test")[:12].tolist() == [0, 2, 0, 1, 1, 2, 3, 3, 0, 0, 1, 0]
+
+
+def test_negatives_come_only_with_other():
+    spec = DatasetSpec(seed=4, splits={"train": 16}, proportions={"cube": 1, "other": 1},
+                       negatives=("blob",))
+    split = generate(spec, workers=1, points=True)["train"]
+    kinds = [p.kind for p in split.primitives]
+    assert {kinds[i] for i in np.flatnonzero(split.labels == 4)} == {"blob"}
+    assert {kinds[i] for i in np.flatnonzero(split.labels == 0)} == {"cube"}
+
+
+@pytest.mark.parametrize(("config", "message"), [
+    ({"negatives": ["torus", "donut"]}, "unknown negative family 'donut'"),
+    ({"negatives": []}, "negatives must be a non-empty list"),
+    ({"negatives": "torus"}, "negatives must be a non-empty list"),
+    ({"negatives": ["torus", "torus"]}, "negatives lists 'torus' more than once"),
+    ({"proportions": {"cube": 1, "other": -1}}, "must be finite and >= 0"),
+    ({"proportions": {"others": 1}}, "unknown class 'others'"),
+])
+def test_bad_negatives_are_named_in_one_line(config, message):
+    with pytest.raises(InputError, match=message) as error:
+        DatasetSpec.from_config(config)
+    assert "\n" not in str(error.value)
