@@ -1,6 +1,7 @@
-"""Hydra entry point: write a dataset of partial-view voxelized primitives.
+"""Hydra entry point: write a dataset of partial-view voxelized shapes.
 
     python -m shapes.generate out=DIR [seed=1] [splits.train=6000] [proportions=uniform] ...
+    python -m shapes.generate out=DIR proportions=open_set [negatives=[torus,bowl]]
 """
 
 import sys
@@ -28,13 +29,13 @@ def main(config: DictConfig) -> None:
     total = sum(len(s.labels) for s in splits.values())
     print(f"wrote {total} shapes to {Path(config.out).resolve()} "
           f"in {elapsed:.1f} s (seed {spec.seed})")
-    print(summary_table({name: s.labels for name, s in splits.items()}))
+    print(summary_table({name: s.labels for name, s in splits.items()}, spec.classes))
 
 
-def summary_table(labels_by_split: dict) -> str:
-    """Counts per class and split as an aligned text table."""
-    header = ["split", *CLASSES, "total"]
-    rows = [[name, *np.bincount(labels, minlength=len(CLASSES)).tolist(), len(labels)]
+def summary_table(labels_by_split: dict, classes: tuple[str, ...] = CLASSES) -> str:
+    """Counts per class (labels index `classes`) and split as an aligned text table."""
+    header = ["split", *classes, "total"]
+    rows = [[name, *np.bincount(labels, minlength=len(classes)).tolist(), len(labels)]
             for name, labels in labels_by_split.items()]
     widths = [max(len(str(row[i])) for row in [header, *rows]) for i in range(len(header))]
     return "\n".join("  ".join(str(v).rjust(w) if i else str(v).ljust(w)

@@ -30,6 +30,12 @@ def test_overrides_choose_seed_sizes_and_proportions():
     assert custom.proportions == {"cube": 8, "cylinder": 8, "cone": 10, "sphere": 0}
 
 
+def test_the_open_set_proportions_add_other_and_families_are_chosen():
+    spec = DatasetSpec.from_config(_compose("proportions=open_set", "negatives=[torus,bowl]"))
+    assert spec.proportions == {"cube": 8, "cylinder": 8, "cone": 4, "sphere": 6, "other": 6}
+    assert spec.negatives == ("torus", "bowl") and spec.classes == (*CLASSES, "other")
+
+
 def test_generate_writes_a_dataset_and_a_summary(tmp_path):
     out = tmp_path / "data"
     result = run_module("shapes.generate", f"out={out}", "splits.train=24", "splits.val=8",
@@ -52,6 +58,7 @@ def test_generate_writes_a_dataset_and_a_summary(tmp_path):
     ("splits.val=0", "splits.val must be a positive integer"),
     ("voxel.size=4", "voxel.size must be an integer >= 8"),
     ("format=ply", "format must be one of voxels, points, both"),
+    ("negatives=[torus,donut]", "unknown negative family 'donut'"),
 ])
 def test_bad_input_is_one_line_and_writes_nothing(tmp_path, override, message):
     out = tmp_path / "data"
@@ -76,3 +83,5 @@ def test_summary_table_counts_per_class_and_split():
         "train     2         1     0       1      4",
         "val       0         0     1       0      1",
     ]
+    with_other = summary_table({"train": np.array([4, 0, 4])}, (*CLASSES, "other"))
+    assert with_other.splitlines()[1] == "train     1         0     0       0      2      3"
