@@ -99,12 +99,14 @@ class DatasetSpec:
 
 @dataclass(frozen=True)
 class Sample:
-    """One rendered shape: its points (world frame, floor at z = 0), which are floor, its grid."""
+    """One rendered shape: its points (world frame, floor at z = 0), which are floor, its grid,
+    and the position of the camera of each view (views x 3)."""
 
     primitive: Primitive
     points: np.ndarray
     on_floor: np.ndarray
     voxels: np.ndarray
+    cameras: np.ndarray
 
     @property
     def label(self) -> int:
@@ -159,8 +161,7 @@ def render_shape(kind: str, rng: np.random.Generator, spec: DatasetSpec) -> Samp
     """A random primitive of class `kind`, scanned from random viewpoints and voxelized."""
     primitive = sample_primitive(kind, rng, spec.primitives)
     vertices, triangles = primitive.mesh()
-    target = (vertices.min(axis=0) + vertices.max(axis=0)) / 2
-    radius = float(np.linalg.norm(vertices - target, axis=1).max())
+    target, radius = aim(vertices)
     rim = rng.uniform(*spec.rim.width) if rng.random() < spec.rim.probability else 0.0
     n_views = int(rng.integers(spec.views[0], spec.views[1] + 1))
     while True:
@@ -171,11 +172,19 @@ def render_shape(kind: str, rng: np.random.Generator, spec: DatasetSpec) -> Samp
         on_floor = np.concatenate([v.mesh_ids for v in views]) == FLOOR_ID
         if (~on_floor).sum() >= MIN_OBJECT_POINTS:
             break
-    points, on_floor = _keep_rim(points, on_floor, rim)
-    return Sample(primitive, points.astype(np.float32), on_floor, voxelize(points, spec.voxel))
+    points, on_floor = keep_rim(points, on_floor, rim)
+    return Sample(primitive, points.astype(np.float32), on_floor, voxelize(points, spec.voxel),
+                  np.array([v.camera for v in views]))
 
 
-def _keep_rim(points, on_floor, width):
+def aim(vertices: np.ndarray) -> tuple[np.ndarray, float]:
+    """Where the camera looks at a mesh (its bounding box's centre) and the radius of the sphere
+    around that point which holds the mesh."""
+    target = (vertices.min(axis=0) + vertices.max(axis=0)) / 2
+    return target, float(np.linalg.norm(vertices - target, axis=1).max())
+
+
+def keep_rim(points, on_floor, width):
     """Drop floor points farther than `width` from every object point."""
     floor = np.flatnonzero(on_floor)
     # Only object points low enough can lie within `width` of the (noisy) floor.
