@@ -100,6 +100,8 @@ def _image(points: np.ndarray, sample: Sample) -> np.ndarray:
     forward = aim(sample.primitive.mesh()[0])[0] - camera
     forward /= np.linalg.norm(forward)
     right = np.cross(forward, [0.0, 0.0, 1.0])
+    if np.linalg.norm(right) < 1e-6:  # looking straight down
+        right = np.array([1.0, 0.0, 0.0])
     right /= np.linalg.norm(right)
     relative = points - camera
     across = relative @ np.stack([right, np.cross(right, forward)]).T
