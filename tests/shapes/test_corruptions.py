@@ -187,3 +187,21 @@ def test_unknown_family_and_severity_are_one_line_errors(box):
     with pytest.raises(InputError, match="severity must be one of"):
         _corrupt(box, "rim", 6)
 
+
+@pytest.mark.slow
+def test_benchmark_scores_a_tiny_split():
+    from benchmarks.robustness import accuracy_table, score, summary_line
+    from model.inference import Classifier
+
+    classifier = Classifier("default")
+    with pytest.raises(InputError, match="unknown corruption family"):
+        score(classifier, 8, 0, ["rim", "fog"])
+    results = score(classifier, 8, 0, ["rim", "dropout"])
+    assert list(results["families"]) == ["rim", "dropout"]
+    for figures in results["families"].values():
+        assert len(figures["accuracy"]) == 5
+        assert all(0 <= a <= 1 for a in figures["accuracy"])
+    assert results["mean_corruption_accuracy"] == pytest.approx(np.mean(
+        [results["families"][name]["mean_accuracy"] for name in ("rim", "dropout")]))
+    assert "| rim |" in accuracy_table(results)
+    assert summary_line(results).startswith("clean_accuracy=")

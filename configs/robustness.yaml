@@ -1,0 +1,16 @@
+# python -m benchmarks.robustness: a checkpoint's accuracy under corruption families at 5
+# severities (shapes.corruptions), on its own recipe's test split re-rendered.
+defaults:
+  - override hydra/job_logging: disabled
+  - _self_
+
+checkpoint: default   # the shipped model, or a training run's folder
+size: 300             # shapes of the recipe's test split
+seed: 0               # the corruptions' random streams
+families: null        # null: all of shapes.corruptions.FAMILIES; or a list: [rim, noise]
+
+hydra:
+  run:
+    dir: outputs/robustness/${now:%Y-%m-%d_%H-%M-%S}
+  job:
+    chdir: false
