@@ -67,7 +67,7 @@ def main(config: DictConfig) -> float:
     print(f"val accuracy {metrics['val_accuracy']:.4f}  "
           f"test accuracy {metrics['test_accuracy']:.4f}  ({metrics['epochs']} epochs, "
           f"{metrics['wall_s']:.0f} s, {metrics['train_samples_per_s']} samples/s)")
-    print(confusion_table(metrics["confusion"]))
+    print(confusion_table(metrics["confusion"], metrics["classes"]))
     print(f"run folder: {workdir}")
     return metrics["val_accuracy"]
 

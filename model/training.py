@@ -30,6 +30,7 @@ from model.metrics import score
 from shapes import CLASSES, InputError
 from shapes.atomic import write_json
 from shapes.dataset import SPLITS, DatasetSpec, load_split, write_dataset
+from shapes.kinds import OPEN_SET_CLASSES
 
 DEFAULT_TARGET = 0.85
 OPTIMIZERS = ("adam", "adamw", "sgd")
@@ -52,9 +53,10 @@ EPOCH_TAGS = {"train_loss": "train/loss_epoch", "train_accuracy": "train/accurac
               "val_loss": "val/loss", "val_accuracy": "val/accuracy"}
 
 
-def load_data(config: Mapping) -> tuple[dict, Path]:
+def load_data(config: Mapping) -> tuple[dict, Path, tuple[str, ...]]:
     """{split: (voxels, labels)} from config.data.dir, or from the dataset the config describes
-    (generated once into config.data.cache, keyed by its content)."""
+    (generated once into config.data.cache, keyed by its content), its folder and class names:
+    the four primitives, and `other` when the dataset has negative shapes."""
     data = config["data"]
     if data.get("dir"):
         folder = Path(data["dir"])
@@ -65,16 +67,20 @@ def load_data(config: Mapping) -> tuple[dict, Path]:
         if not (folder / "dataset.yaml").is_file():
             print(f"generating the dataset into {folder}", flush=True)
             write_dataset(spec, folder, workers=data.get("workers", 0))
-    splits = {}
+    splits, names = {}, set()
     for split in SPLITS:
         voxels, labels, classes = load_split(folder, split)
-        if classes != CLASSES:
-            raise InputError(f"{folder}/{split}.npz: classes {classes} are not {CLASSES}")
+        if classes not in (CLASSES, OPEN_SET_CLASSES):
+            raise InputError(f"{folder}/{split}.npz: classes {classes} are neither {CLASSES} "
+                             f"nor {OPEN_SET_CLASSES}")
         splits[split] = (voxels, labels)
+        names.add(classes)
     sizes = {v.shape[1] for v, _ in splits.values()}
     if len(sizes) != 1:
         raise InputError(f"{folder}: the splits have different grid sizes {sorted(sizes)}")
-    return splits, folder
+    if len(names) != 1:
+        raise InputError(f"{folder}: the splits have different classes {sorted(names)}")
+    return splits, folder, names.pop()
 
 
 def make_optimizer(config: Mapping, total_steps: int, steps_per_epoch: int):
@@ -208,8 +214,8 @@ def train_and_evaluate(config: Mapping, workdir) -> dict:
             "train_samples_per_s": (round(run.train_samples / run.train_time, 2)
                                     if run.train_time else None),
             "time_to_target_s": reached[0] if reached else None, "target_accuracy": goal,
-            "confusion": test["confusion"], "classes": list(CLASSES), "seed": config["seed"],
-            "versions": versions(), "history": run.history,
+            "confusion": test["confusion"], "classes": run.record["classes"],
+            "seed": config["seed"], "versions": versions(), "history": run.history,
         }
         _log_final(writer, config, metrics)
     finally:
@@ -237,7 +243,7 @@ def prepare(config: Mapping, workdir: Path) -> Run:
                              f"{len(devices)} devices")
     if train_cfg.get("resume") and ckpt.latest_step(last_dir) is None:
         raise InputError(f"train.resume: no checkpoint in {last_dir}")
-    splits, data_folder = load_data(config)
+    splits, data_folder, classes = load_data(config)
     train_x = splits["train"][0]
     batch_size = int(train_cfg["batch_size"])
     steps_per_epoch = len(train_x) // batch_size
@@ -245,7 +251,7 @@ def prepare(config: Mapping, workdir: Path) -> Run:
         raise InputError(f"train.batch_size={batch_size} is larger than the training split "
                          f"({len(train_x)})")
     seed, grid, model_cfg = int(config["seed"]), train_x.shape[1], dict(config["model"])
-    model = build_model(model_cfg, grid=grid, num_classes=len(CLASSES),
+    model = build_model(model_cfg, grid=grid, num_classes=len(classes),
                         rngs=nnx.Rngs(params=seed, dropout=seed + 1),
                         conv=config.get("conv", "auto"))
     tx, schedule = make_optimizer(config["optim"], int(train_cfg["epochs"]) * steps_per_epoch,
@@ -255,7 +261,7 @@ def prepare(config: Mapping, workdir: Path) -> Run:
                          axis_types=(jax.sharding.AxisType.Auto,))
     nnx.update((model, optimizer), jax.device_put(nnx.state((model, optimizer)),
                                                   NamedSharding(mesh, PartitionSpec())))
-    record = {"model": model_cfg, "grid": grid, "classes": list(CLASSES), "seed": seed,
+    record = {"model": model_cfg, "grid": grid, "classes": list(classes), "seed": seed,
               "optim": dict(config["optim"]), "data": str(data_folder),
               "dataset": yaml.safe_load((data_folder / "dataset.yaml").read_text())}
     run = Run(config, workdir, splits, model, optimizer, schedule,
@@ -346,8 +352,8 @@ def export(checkpoint_dir: Path, metrics_file: Path, target: Path) -> None:
 def _log_final(writer, config, metrics):
     from tensorboardX.summary import hparams
 
-    writer.add_figure("test/confusion", confusion_figure(metrics["confusion"], "test"),
-                      metrics["steps"])  # add_figure closes it
+    figure = confusion_figure(metrics["confusion"], "test", metrics["classes"])
+    writer.add_figure("test/confusion", figure, metrics["steps"])  # add_figure closes it
     flat = {"model": config["model"]["name"], "optim": config["optim"]["name"],
             "learning_rate": float(config["optim"]["learning_rate"]),
             "batch_size": int(config["train"]["batch_size"]), "seed": int(config["seed"])}

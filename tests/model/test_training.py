@@ -11,7 +11,7 @@ from model import checkpoint as ckpt
 from model import training
 from model.metrics import score
 from model.training import augment, make_optimizer, train_and_evaluate
-from shapes import InputError
+from shapes import CLASSES, InputError
 from tests.helpers import REPO
 
 
@@ -87,6 +87,15 @@ def test_a_run_writes_metrics_checkpoints_and_tensorboard(tmp_path):
             position += 16 + length
     assert {"train/loss", "train/accuracy", "train/learning_rate", "val/loss", "val/accuracy",
             "test/confusion", "hparams/test_accuracy"} <= tags
+
+
+def test_a_dataset_with_negative_shapes_trains_a_five_class_model(tmp_path):
+    metrics = train_and_evaluate(smoke_config(tmp_path, "proportions=open_set"), tmp_path / "run")
+    assert metrics["classes"] == [*CLASSES, "other"]
+    assert np.array(metrics["confusion"]).shape == (5, 5)
+    model, record = ckpt.load_classifier(tmp_path / "run")
+    assert record["classes"] == metrics["classes"]
+    assert model(np.zeros((2, 30, 30, 30), np.float32)).shape == (2, 5)
 
 
 @pytest.mark.slow
