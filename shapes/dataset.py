@@ -28,13 +28,13 @@ import yaml
 from shapes import InputError
 from shapes.atomic import atomic_path
 from shapes.kinds import NEGATIVES, OPEN_SET_CLASSES, OTHER, get_negative
-from shapes.primitives import Negative, Primitive, PrimitiveSpec, sample_shape
-from shapes.scanner import FLOOR_ID, ScannerSpec, random_camera, scan
-from shapes.voxelize import VoxelSpec, voxelize
+from shapes.primitives import PrimitiveSpec
+from shapes.rendering import Sample, render_shape
+from shapes.scanner import ScannerSpec
+from shapes.voxelize import VoxelSpec
 
 SPLITS = ("train", "val", "test")
 FORMATS = ("voxels", "points", "both")
-MIN_OBJECT_POINTS = 20
 CHUNK = 64  # shapes per task handed to a worker process
 
 
@@ -115,23 +115,6 @@ class DatasetSpec:
         return dataset_classes(self.proportions)
 
 
-@dataclass(frozen=True)
-class Sample:
-    """One rendered shape: its points (world frame, floor at z = 0), which are floor, its grid,
-    and the position of the camera of each view (views x 3). `primitive` is the shape scanned: a
-    Primitive, or a Negative for the class `other`."""
-
-    primitive: Primitive | Negative
-    points: np.ndarray
-    on_floor: np.ndarray
-    voxels: np.ndarray
-    cameras: np.ndarray
-
-    @property
-    def label(self) -> int:
-        return self.primitive.label
-
-
 def dataset_classes(proportions: Mapping) -> tuple[str, ...]:
     """CLASSES, and `other` after them where the proportions give it a positive weight."""
     return OPEN_SET_CLASSES[:len(class_weights(proportions))]
@@ -195,51 +178,6 @@ def _render_sample(spec: DatasetSpec, split: str, index: int, label: int) -> Sam
     if name == OTHER:
         name = spec.negatives[rng.integers(len(spec.negatives))]
     return render_shape(name, rng, spec)
-
-
-def render_shape(kind: str, rng: np.random.Generator, spec: DatasetSpec) -> Sample:
-    """A random shape of a primitive class or negative family `kind`, scanned from random
-    viewpoints and voxelized."""
-    primitive = sample_shape(kind, rng, spec.primitives)
-    vertices, triangles = primitive.mesh()
-    target, radius = aim(vertices)
-    rim = rng.uniform(*spec.rim.width) if rng.random() < spec.rim.probability else 0.0
-    n_views = int(rng.integers(spec.views[0], spec.views[1] + 1))
-    while True:
-        views = [scan([(vertices, triangles)], random_camera(rng, target, spec.scanner), target,
-                      radius, rng, spec.scanner, margin=rim)
-                 for _ in range(n_views)]
-        points = np.concatenate([v.points for v in views])
-        on_floor = np.concatenate([v.mesh_ids for v in views]) == FLOOR_ID
-        if (~on_floor).sum() >= MIN_OBJECT_POINTS:
-            break
-    points, on_floor = keep_rim(points, on_floor, rim)
-    return Sample(primitive, points.astype(np.float32), on_floor, voxelize(points, spec.voxel),
-                  np.array([v.camera for v in views]))
-
-
-def aim(vertices: np.ndarray) -> tuple[np.ndarray, float]:
-    """Where the camera looks at a mesh (its bounding box's centre) and the radius of the sphere
-    around that point which holds the mesh."""
-    target = (vertices.min(axis=0) + vertices.max(axis=0)) / 2
-    return target, float(np.linalg.norm(vertices - target, axis=1).max())
-
-
-def keep_rim(points, on_floor, width):
-    """Drop floor points farther than `width` from every object point."""
-    floor = np.flatnonzero(on_floor)
-    # Only object points low enough can lie within `width` of the (noisy) floor.
-    low = points[~on_floor & (points[:, 2] < width + np.abs(points[floor, 2]).max(initial=0))]
-    if width > 0 and len(floor) and len(low):
-        from scipy.spatial import cKDTree
-
-        distance, _ = cKDTree(low).query(points[floor], distance_upper_bound=width)
-        floor = floor[np.isfinite(distance)]
-    else:
-        floor = floor[:0]
-    keep = ~on_floor
-    keep[floor] = True
-    return points[keep], on_floor[keep]
 
 
 @dataclass
