@@ -2,7 +2,9 @@
 
 A family maps a rendered one-view `Sample` (world frame, floor at z = 0, z up: the frame the
 voxelizer takes), a severity 1..5 and a random stream to corrupted points in that frame; its
-`levels` are its severity table, in the family's `unit`. `scale_mode` changes the voxelizer
+`levels` are its severity table, in the family's `unit`. `Family.at_level` takes any level and
+also says which of the corrupted points are not the object's, so that families can be chained (the
+training-time randomization of `shapes.randomize` does). `scale_mode` changes the voxelizer
 instead of the points (`Family.grid`).
 
 Sensor effects (noise, dropout, density) perturb the rendered points; surfaces that a real
@@ -17,15 +19,19 @@ import math
 import zlib
 from collections.abc import Callable
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.spatial import cKDTree
 
 from shapes import CLASSES, InputError
-from shapes.dataset import DatasetSpec, Sample, aim, keep_rim
 from shapes.primitives import Primitive, sample_primitive
+from shapes.rendering import Sample, aim, keep_rim
 from shapes.scanner import FLOOR_ID, scan
 from shapes.voxelize import VoxelSpec
+
+if TYPE_CHECKING:
+    from shapes.dataset import DatasetSpec
 
 SEVERITIES = (1, 2, 3, 4, 5)
 RIM_WIDTHS = (0.01, 0.02, 0.03, 0.04, 0.05)  # metres
@@ -34,15 +40,18 @@ NEIGHBOUR_GAP = (0.0, 0.02)  # metres between the object and the neighbour, draw
 NEIGHBOUR_ID = 2  # `scan` gives mesh i the id i + 1: the object 1, the neighbour 2
 REMNANT_WIDTH = 0.03  # metres of the tilted plane kept around the object
 
+# Corrupted points and which of them are not the object's (floor, remnant, neighbour).
+Cloud = tuple[np.ndarray, np.ndarray]
+
 
 @dataclass(frozen=True)
 class Family:
-    """A corruption family: `corrupt(sample, level, rng, spec)` gives the corrupted points."""
+    """A corruption family: `corrupt(sample, level, rng, spec)` gives the corrupted Cloud."""
 
     name: str
     unit: str
     levels: tuple[float, ...]
-    corrupt: Callable[[Sample, float, np.random.Generator, DatasetSpec], np.ndarray]
+    corrupt: Callable[[Sample, float, np.random.Generator, "DatasetSpec"], Cloud]
     grid: Callable[[VoxelSpec, float], VoxelSpec] = lambda voxel, level: voxel
 
     def level(self, severity: int) -> float:
@@ -51,11 +60,17 @@ class Family:
         return self.levels[severity - 1]
 
     def __call__(self, sample: Sample, severity: int, rng: np.random.Generator,
-                 spec: DatasetSpec) -> np.ndarray:
+                 spec: "DatasetSpec") -> np.ndarray:
         """The points of `sample` corrupted at `severity` (the recipe `spec` rendered it)."""
+        return self.at_level(sample, self.level(severity), rng, spec)[0]
+
+    def at_level(self, sample: Sample, level: float, rng: np.random.Generator,
+                 spec: "DatasetSpec") -> Cloud:
+        """The points of `sample` corrupted at `level` (in `unit`), and which are not the
+        object's."""
         if len(sample.cameras) != 1:
             raise InputError(f"corruptions need one-view samples, got {len(sample.cameras)} views")
-        return self.corrupt(sample, self.level(severity), rng, spec)
+        return self.corrupt(sample, level, rng, spec)
 
     def voxel(self, base: VoxelSpec, severity: int) -> VoxelSpec:
         """The voxelizer settings for `severity`, given the classifier's own."""
@@ -85,7 +100,21 @@ def _reach(primitive: Primitive) -> float:
     return float(np.linalg.norm(vertices[:, :2] - primitive.translation[:2], axis=1).max())
 
 
-def _rescan(sample: Sample, spec: DatasetSpec, rng, margin: float, extra=(), floor=None):
+def _subset(sample: Sample, index: np.ndarray) -> Cloud:
+    return sample.points[index], sample.on_floor[index]
+
+
+def _plus(sample: Sample, background: np.ndarray) -> Cloud:
+    """The sample's points and `background` points after them."""
+    return (np.concatenate([sample.points, background]),
+            np.concatenate([sample.on_floor, np.ones(len(background), bool)]))
+
+
+def _moved(sample: Sample, points: np.ndarray) -> Cloud:
+    return points, sample.on_floor
+
+
+def _rescan(sample: Sample, spec: "DatasetSpec", rng, margin: float, extra=(), floor=None):
     """The sample's scene (its object, `extra` meshes, the floor or `floor`) ray-cast again from its
     camera, with the ray pitch of the original view."""
     vertices, triangles = sample.primitive.mesh()
@@ -118,7 +147,7 @@ def _with_band(sample, surface, width):
     """The sample's object points and those of `surface` within `width` of them."""
     objects = _object_points(sample)
     points = np.concatenate([objects, surface])
-    return keep_rim(points, np.arange(len(points)) >= len(objects), width)[0]
+    return keep_rim(points, np.arange(len(points)) >= len(objects), width)
 
 
 def floor_patch(sample, multiple, rng, spec):
@@ -128,7 +157,7 @@ def floor_patch(sample, multiple, rng, spec):
     view = _rescan(sample, spec, rng, margin=(max(PATCH_MULTIPLES) - 1) * reach)
     floor = view.points[view.mesh_ids == FLOOR_ID]
     inside = np.linalg.norm(floor[:, :2] - sample.primitive.translation[:2], axis=1)
-    return np.concatenate([sample.points, floor[inside <= multiple * reach]])
+    return _plus(sample, floor[inside <= multiple * reach])
 
 
 def tilted_remnant(sample, degrees, rng, spec):
@@ -148,7 +177,7 @@ def tilted_remnant(sample, degrees, rng, spec):
 
 def density(sample, count, rng, spec):
     """At most `count` of the points, drawn at random."""
-    return sample.points[rng.permutation(len(sample.points))[:int(count)]]
+    return _subset(sample, rng.permutation(len(sample.points))[:int(count)])
 
 
 def noise(sample, multiple, rng, spec):
@@ -165,13 +194,13 @@ def noise(sample, multiple, rng, spec):
     sigma = scanner.noise_base + scanner.noise_quadratic * (distance * cos_axis - 0.4) ** 2
     already = 1.0 if scanner.noise else 0.0
     extra = rng.normal(0.0, 1.0, len(rays)) * sigma * math.sqrt(multiple**2 - already) / cos_axis
-    return sample.points + rays * extra[:, None]
+    return _moved(sample, sample.points + rays * extra[:, None])
 
 
 def dropout(sample, fraction, rng, spec):
     """`fraction` of the points removed at random (on top of the scanner's own dropout)."""
     order = rng.permutation(len(sample.points))
-    return sample.points[np.sort(order[round(fraction * len(order)):])]
+    return _subset(sample, np.sort(order[round(fraction * len(order)):]))
 
 
 def occlusion(sample, fraction, rng, spec):
@@ -180,7 +209,7 @@ def occlusion(sample, fraction, rng, spec):
     angle = rng.uniform(0, 2 * math.pi)
     across = _image(sample.points.astype(np.float64), sample) @ [math.cos(angle), math.sin(angle)]
     order = np.argsort(across, kind="stable")
-    return sample.points[np.sort(order[:len(order) - round(fraction * len(order))])]
+    return _subset(sample, np.sort(order[:len(order) - round(fraction * len(order))]))
 
 
 def neighbour_fragment(sample, fraction, rng, spec):
@@ -193,7 +222,7 @@ def neighbour_fragment(sample, fraction, rng, spec):
     fragment = view.points[view.mesh_ids == NEIGHBOUR_ID]
     distance = cKDTree(objects).query(fragment)[0]
     nearest = np.argsort(distance, kind="stable")[:round(fraction * len(objects))]
-    return np.concatenate([sample.points, fragment[nearest]])
+    return _plus(sample, fragment[nearest])
 
 
 def _beside(sample, rng, spec) -> Primitive:
@@ -220,7 +249,7 @@ def _beside(sample, rng, spec) -> Primitive:
 
 def unchanged(sample, level, rng, spec):
     """The points as they are (for families that change the voxelizer instead)."""
-    return sample.points
+    return sample.points, sample.on_floor
 
 
 def up_error(sample, degrees, rng, spec):
@@ -230,7 +259,7 @@ def up_error(sample, degrees, rng, spec):
     rotation = _rotation(np.array([math.cos(azimuth), math.sin(azimuth), 0.0]),
                          math.radians(degrees))
     centre = sample.points.mean(axis=0)
-    return (sample.points - centre) @ rotation.T + centre
+    return _moved(sample, (sample.points - centre) @ rotation.T + centre)
 
 
 def _rotation(axis: np.ndarray, angle: float) -> np.ndarray:
