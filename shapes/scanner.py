@@ -4,7 +4,9 @@ Self-occlusion comes from ray casting (Open3D's RaycastingScene), so a view hold
 sensor sees. The sensor model follows a Kinect-style structured-light camera: a fixed angular pixel
 pitch (so far objects get fewer points), axial noise growing with the square of depth (Nguyen,
 Izadi & Lovell 2012: sigma = 1.2 mm + 1.9 mm * (z - 0.4 m)^2), random point dropout, and depth lost
-at grazing incidence.
+at grazing incidence. A second noise model, `lateral`, adds the lateral jitter of time-of-flight and
+stereo cameras (points displaced across their ray, not only along it), so that a generator need not
+teach one sensor's noise only.
 """
 
 import math
@@ -15,6 +17,7 @@ import numpy as np
 from shapes import InputError
 
 FLOOR_ID = 0
+NOISE_MODELS = ("quadratic", "lateral")
 
 
 @dataclass(frozen=True)
@@ -26,6 +29,8 @@ class ScannerSpec:
     pixel_pitch_mrad: angle between neighbouring rays (a Kinect v1: 58.5 deg / 640 px = 1.6 mrad).
     max_rays_across: cap on rays across the target; near objects are sampled no finer than this.
     noise, noise_base, noise_quadratic: axial depth noise on/off and its model's coefficients.
+    noise_model: `quadratic` (the axial noise only) or `lateral` (and a Gaussian displacement
+        across each ray of noise_lateral_px pixels' width at the point's distance).
     dropout: largest fraction of points dropped at random (each view draws 0..dropout).
     grazing_deg: incidence angle past which depth is lost, linearly more often up to 90 deg
         (90 turns it off).
@@ -38,6 +43,8 @@ class ScannerSpec:
     noise: bool = True
     noise_base: float = 0.0012
     noise_quadratic: float = 0.0019
+    noise_model: str = "quadratic"
+    noise_lateral_px: float = 0.7
     dropout: float = 0.3
     grazing_deg: float = 75.0
 
@@ -50,6 +57,11 @@ class ScannerSpec:
             raise InputError(f"scanner.elevation must be a range in (0, 90], got {[low, high]}")
         if not 0 <= self.dropout < 1:
             raise InputError(f"scanner.dropout must be in [0, 1), got {self.dropout}")
+        if self.noise_model not in NOISE_MODELS:
+            raise InputError(f"scanner.noise_model must be one of {', '.join(NOISE_MODELS)}, "
+                             f"got {self.noise_model!r}")
+        if self.noise_lateral_px < 0:
+            raise InputError(f"scanner.noise_lateral_px must be >= 0, got {self.noise_lateral_px}")
         if self.max_rays_across < 2 or self.pixel_pitch_mrad <= 0:
             raise InputError("scanner.max_rays_across must be >= 2 and pixel_pitch_mrad > 0")
 
@@ -115,7 +127,17 @@ def scan(meshes, camera, target, radius, rng, spec: ScannerSpec, margin: float =
     lost = np.maximum(lost, rng.uniform(0, spec.dropout))
     kept = rng.random(len(t_hit)) >= lost
     points = camera + directions[kept] * t_hit[kept, None]
+    if spec.noise and spec.noise_model == "lateral":
+        # Drawn last, so that the rest of the scan is the quadratic model's, draw for draw.
+        points += _across(directions[kept], rng) * (t_hit[kept, None] * spec.pixel_pitch_mrad
+                                                    * 1e-3 * spec.noise_lateral_px)
     return View(points, normals[kept].astype(np.float64), mesh_ids[kept], camera)
+
+
+def _across(directions: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """A standard Gaussian displacement of unit variance per axis across each unit direction."""
+    offsets = rng.normal(0.0, 1.0, directions.shape)
+    return offsets - np.sum(offsets * directions, 1)[:, None] * directions
 
 
 def _rays(camera, target, radius, vertices, margin, rng, spec):

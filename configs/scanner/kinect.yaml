@@ -6,5 +6,7 @@ max_rays_across: 80
 noise: true
 noise_base: 0.0012
 noise_quadratic: 0.0019
+noise_model: quadratic    # quadratic | lateral (and jitter across the ray, as ToF/stereo)
+noise_lateral_px: 0.7     # lateral: its sigma in pixels
 dropout: 0.3
 grazing_deg: 75.0
