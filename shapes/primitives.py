@@ -94,16 +94,7 @@ class Primitive:
 
     def sample_surface(self, count: int, rng: np.random.Generator) -> np.ndarray:
         """`count` points spread uniformly over the surface (of its mesh), world frame."""
-        vertices, triangles = self.mesh()
-        corners = vertices.astype(float)[triangles]
-        areas = np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0],
-                                        corners[:, 2] - corners[:, 0]), axis=1)
-        which = rng.choice(len(triangles), count, p=areas / areas.sum())
-        u, v = rng.random((2, count))
-        flip = u + v > 1
-        u, v = np.where(flip, 1 - u, u), np.where(flip, 1 - v, v)
-        a, b, c = corners[which].transpose(1, 0, 2)
-        return a + u[:, None] * (b - a) + v[:, None] * (c - a)
+        return sample_surface(self.mesh(), count, rng)
 
     def parameters(self) -> dict:
         """The primitive in its kind's own terms (see each kind's `parameters`)."""
@@ -142,6 +133,24 @@ class Negative:
         """World-frame triangle mesh: float32 vertices (V x 3), uint32 triangles (T x 3)."""
         world = self.vertices @ self.rotation.T + self.translation
         return world.astype(np.float32), self.triangles
+
+    def sample_surface(self, count: int, rng: np.random.Generator) -> np.ndarray:
+        """`count` points spread uniformly over the surface of its mesh, world frame."""
+        return sample_surface(self.mesh(), count, rng)
+
+
+def sample_surface(mesh, count: int, rng: np.random.Generator) -> np.ndarray:
+    """`count` points spread uniformly over the surface of a (vertices, triangles) mesh."""
+    vertices, triangles = mesh
+    corners = vertices.astype(float)[triangles]
+    areas = np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0],
+                                    corners[:, 2] - corners[:, 0]), axis=1)
+    which = rng.choice(len(triangles), count, p=areas / areas.sum())
+    u, v = rng.random((2, count))
+    flip = u + v > 1
+    u, v = np.where(flip, 1 - u, u), np.where(flip, 1 - v, v)
+    a, b, c = corners[which].transpose(1, 0, 2)
+    return a + u[:, None] * (b - a) + v[:, None] * (c - a)
 
 
 def sample_negative(family: str, rng: np.random.Generator, spec: PrimitiveSpec) -> Negative:
