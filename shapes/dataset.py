@@ -17,7 +17,7 @@ import platform
 import time
 from collections.abc import Iterator, Mapping
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from importlib import metadata
 from multiprocessing import get_context
 from pathlib import Path
@@ -29,6 +29,7 @@ from shapes import InputError
 from shapes.atomic import atomic_path
 from shapes.kinds import NEGATIVES, OPEN_SET_CLASSES, OTHER, get_negative
 from shapes.primitives import PrimitiveSpec
+from shapes.randomize import RandomizeSpec, randomize, scanner_for, streams
 from shapes.rendering import Sample, render_shape
 from shapes.scanner import ScannerSpec
 from shapes.voxelize import VoxelSpec
@@ -63,6 +64,8 @@ class DatasetSpec:
     proportions: relative weights of the classes, `other` (the negatives) included; a class left
         out weighs 0.
     negatives: the negative families an `other` shape is drawn from, uniformly.
+    randomize: the corruption families drawn into the samples of some splits (shapes.randomize);
+        off by default, and where an old record has no such key.
     """
 
     seed: int = 0
@@ -75,6 +78,7 @@ class DatasetSpec:
     primitives: PrimitiveSpec = field(default_factory=PrimitiveSpec)
     scanner: ScannerSpec = field(default_factory=ScannerSpec)
     voxel: VoxelSpec = field(default_factory=VoxelSpec)
+    randomize: RandomizeSpec = field(default_factory=RandomizeSpec)
 
     def __post_init__(self):
         if not isinstance(self.seed, int) or self.seed < 0:
@@ -90,13 +94,19 @@ class DatasetSpec:
         low, high = self.views
         if not 1 <= low <= high:
             raise InputError(f"views must be a range 1 <= low <= high, got {[low, high]}")
+        unknown = set(self.randomize.splits) - set(SPLITS)
+        if unknown:
+            raise InputError(f"unknown split {sorted(unknown)[0]!r} in randomize.splits "
+                             f"(known: {', '.join(SPLITS)})")
+        if self.randomize.moves_points and self.views != (1, 1):
+            raise InputError(f"randomize needs one-view shapes; the recipe has views {[low, high]}")
 
     @classmethod
     def from_config(cls, config: Mapping) -> "DatasetSpec":
         """A spec from a plain or OmegaConf mapping of some of its fields (the rest default)."""
         config = _plain(config)
         nested = {"rim": RimSpec, "primitives": PrimitiveSpec, "scanner": ScannerSpec,
-                  "voxel": VoxelSpec}
+                  "voxel": VoxelSpec, "randomize": RandomizeSpec}
         values = {}
         for name, value in config.items():
             if name not in {f.name for f in dataclasses.fields(cls)}:
@@ -177,7 +187,11 @@ def _render_sample(spec: DatasetSpec, split: str, index: int, label: int) -> Sam
     name = spec.classes[label]
     if name == OTHER:
         name = spec.negatives[rng.integers(len(spec.negatives))]
-    return render_shape(name, rng, spec)
+    if not spec.randomize.applies(split):
+        return render_shape(name, rng, spec)
+    draws = streams(spec.seed, SPLITS.index(split), index)
+    spec = replace(spec, scanner=scanner_for(spec, draws))
+    return randomize(render_shape(name, rng, spec), spec, draws)
 
 
 @dataclass

@@ -6,6 +6,7 @@ defaults:
   - /primitives: default
   - /scanner: kinect
   - /voxel: default
+  - /randomize: "off"    # training-time randomization (configs/randomize/)
 
 splits:
   train: 3000
