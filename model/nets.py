@@ -1,7 +1,9 @@
 """The classifiers: the thesis' network (Table 2.1), VoxNet, a residual 3D CNN, a multi-view 2D CNN.
 
 Each takes occupancy grids (batch, s, s, s) of any dtype and returns class logits (softmax is in the
-loss). `ops` are the implementations of the 3D layers (see model.conv).
+loss); `features` returns the penultimate activations, the input of the last dense layer
+(`logits`), which open-set scores (model.openset) measure distances on. `ops` are the
+implementations of the 3D layers (see model.conv).
 """
 
 import math
@@ -20,7 +22,17 @@ def _grids(x) -> jnp.ndarray:
     return jnp.asarray(x, jnp.float32)[..., None]
 
 
-class ThesisNet(nnx.Module):
+class Net(nnx.Module):
+    """A classifier whose last layer, the dense `logits`, reads its `features`."""
+
+    def features(self, x):
+        raise NotImplementedError
+
+    def __call__(self, x):
+        return self.logits(self.features(x))
+
+
+class ThesisNet(Net):
     """Table 2.1: conv 5^3 x10, pool 3, conv 5^3 x30, pool 2, conv 3^3 x40, dense 180, dense 4.
 
     All ReLU, SAME padding, convolution stride 1, pooling stride = its size.
@@ -43,16 +55,16 @@ class ThesisNet(nnx.Module):
         self.hidden = nnx.Linear(side**3 * channels[-1], dense, rngs=rngs)
         self.logits = nnx.Linear(dense, num_classes, rngs=rngs)
 
-    def __call__(self, x):
+    def features(self, x):
         x = _grids(x)
         for i, conv in enumerate(self.convs):
             x = nnx.relu(conv(x))
             if i < len(self.pools):
                 x = self.max_pool(x, self.pools[i])
-        return self.logits(nnx.relu(self.hidden(x.reshape(x.shape[0], -1))))
+        return nnx.relu(self.hidden(x.reshape(x.shape[0], -1)))
 
 
-class VoxNet(nnx.Module):
+class VoxNet(Net):
     """VoxNet (Maturana & Scherer 2015) on an s^3 grid: conv 5^3/2 x32, conv 3^3 x32, pool 2,
     dense 128, with leaky ReLUs (0.1) and dropout as in the paper (0.2, 0.3, 0.4)."""
 
@@ -69,12 +81,11 @@ class VoxNet(nnx.Module):
         self.hidden = nnx.Linear(side**3 * filters, dense, rngs=rngs)
         self.logits = nnx.Linear(dense, num_classes, rngs=rngs)
 
-    def __call__(self, x):
+    def features(self, x):
         x = self.drops[0](nnx.leaky_relu(self.conv1(_grids(x)), 0.1))
         x = nnx.leaky_relu(self.conv2(x), 0.1)
         x = self.drops[1](self.max_pool(x, 2))
-        x = self.drops[2](nnx.relu(self.hidden(x.reshape(x.shape[0], -1))))
-        return self.logits(x)
+        return self.drops[2](nnx.relu(self.hidden(x.reshape(x.shape[0], -1))))
 
 
 class ResidualBlock(nnx.Module):
@@ -98,7 +109,7 @@ class ResidualBlock(nnx.Module):
         return nnx.relu(y + (x if self.project is None else self.project(x)))
 
 
-class ResNet3D(nnx.Module):
+class ResNet3D(Net):
     """A small residual 3D CNN: a 5^3 stem, max-pool 2, residual stages, global average pooling."""
 
     def __init__(self, *, grid: int = 30, num_classes: int = 4, stem: int = 16,
@@ -115,15 +126,15 @@ class ResNet3D(nnx.Module):
         self.logits = nnx.Linear(widths[-1], num_classes, rngs=rngs)
         self.max_pool = ops.max_pool
 
-    def __call__(self, x):
+    def features(self, x):
         x = nnx.relu(self.stem_norm(self.stem(_grids(x))))
         x = self.max_pool(x, 2)
         for block in self.blocks:
             x = block(x)
-        return self.logits(self.drop(x.mean(axis=(1, 2, 3))))
+        return self.drop(x.mean(axis=(1, 2, 3)))
 
 
-class MultiViewNet(nnx.Module):
+class MultiViewNet(Net):
     """The grid as three orthogonal stacks of images (the thesis' future work).
 
     Seen along x, y and z, the grid is three s x s images with s channels each (the slices along
@@ -145,7 +156,7 @@ class MultiViewNet(nnx.Module):
         self.drop = nnx.Dropout(dropout, rngs=rngs)
         self.logits = nnx.Linear(3 * dense, num_classes, rngs=rngs)
 
-    def __call__(self, x):
+    def features(self, x):
         x = jnp.asarray(x, jnp.float32)
         # Each view puts its viewing axis last, as channels: (batch, a, b, s).
         views = jnp.stack([x.transpose(0, 2, 3, 1), x.transpose(0, 1, 3, 2), x], axis=1)
@@ -154,4 +165,4 @@ class MultiViewNet(nnx.Module):
         for conv in self.convs:
             h = nnx.max_pool(nnx.relu(conv(h)), (2, 2), (2, 2), padding="SAME")
         codes = nnx.relu(self.code(h.reshape(batch * 3, -1))).reshape(batch, -1)
-        return self.logits(self.drop(codes))
+        return self.drop(codes)
