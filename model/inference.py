@@ -2,18 +2,25 @@
 
 Training scores its validation and test splits with `predict`; the scene pipeline and the
 evaluation use `Classifier`, which loads a checkpoint with the voxelizer settings it was trained
-with. Nothing here depends on training code.
+with and, where one is given or saved beside the checkpoint, its open-set rejector
+(model.openset). Nothing here depends on training code.
 """
+
+from pathlib import Path
+from typing import NamedTuple
 
 import jax
 import numpy as np
 from flax import nnx
 
+from model.openset import OTHER_INDEX, REJECTOR_FILE, Rejector
+from shapes import InputError
 from shapes.dataset import DATA_PACKAGES
 from shapes.dataset import versions as package_versions
 from shapes.voxelize import VoxelSpec, voxelize
 
 MODEL_PACKAGES = ("jax", "jaxlib", "flax", "optax", "orbax-checkpoint", *DATA_PACKAGES)
+BESIDE = "beside"  # the rejector saved in the checkpoint's folder, if there is one
 
 
 def versions() -> dict:
@@ -26,8 +33,17 @@ def predict_step(model, voxels):
     return jax.nn.softmax(model(voxels))
 
 
-def predict(model, voxels: np.ndarray, batch_size: int, sharding=None) -> np.ndarray:
-    """Class probabilities (N x classes) in batches, the last one padded to a full batch."""
+@nnx.jit
+def activations_step(model, voxels):
+    """Class probabilities, logits and penultimate features."""
+    features = model.features(voxels)
+    logits = model.logits(features)
+    return jax.nn.softmax(logits), logits, features
+
+
+def batched(step, model, voxels: np.ndarray, batch_size: int, sharding=None):
+    """`step(model, batch)` (an array or a tuple of arrays) over `voxels` in batches, the last one
+    padded to a full batch."""
     model.eval()
     out = []
     for start in range(0, len(voxels), batch_size):
@@ -35,31 +51,85 @@ def predict(model, voxels: np.ndarray, batch_size: int, sharding=None) -> np.nda
         padded = np.concatenate([batch, np.zeros((batch_size - len(batch), *batch.shape[1:]),
                                                  batch.dtype)])
         device_batch = jax.device_put(padded, sharding) if sharding else padded
-        out.append(np.asarray(predict_step(model, device_batch))[:len(batch)])
-    return np.concatenate(out)
+        out.append(jax.tree.map(np.asarray, step(model, device_batch)))
+    # Only the last batch is padded: its padding is what lies past len(voxels).
+    return jax.tree.map(lambda *parts: np.concatenate(parts)[:len(voxels)], *out)
+
+
+def predict(model, voxels: np.ndarray, batch_size: int, sharding=None) -> np.ndarray:
+    """Class probabilities (N x classes) in batches, the last one padded to a full batch."""
+    return batched(predict_step, model, voxels, batch_size, sharding)
+
+
+class Assessment(NamedTuple):
+    """Per grid: class probabilities (N x classes), whether the rejector accepts it as one of the
+    classes (all True without a rejector) and its open-set score (NaN without one)."""
+
+    probabilities: np.ndarray
+    accepted: np.ndarray
+    scores: np.ndarray
 
 
 class Classifier:
-    """A trained model with the voxelizer settings it was trained with."""
+    """A trained model with the voxelizer settings it was trained with and an optional rejector.
 
-    def __init__(self, checkpoint="default", batch_size: int = 32, temperature: float = 1.0):
-        from model.checkpoint import load_classifier
+    `rejector`: a model.openset.Rejector, a path to a rejector.json, None (accept everything) or
+    "beside": the rejector.json in the checkpoint's folder where there is one.
+    """
+
+    def __init__(self, checkpoint="default", batch_size: int = 32, temperature: float = 1.0,
+                 rejector: Rejector | str | Path | None = BESIDE):
+        from model.checkpoint import load_classifier, resolve
 
         self.model, self.record = load_classifier(checkpoint)
         self.voxel = VoxelSpec(**self.record["dataset"]["voxel"])
         self.batch_size = batch_size
         self.temperature = temperature
+        if isinstance(rejector, str) and rejector == BESIDE:
+            beside = resolve(checkpoint) / REJECTOR_FILE
+            rejector = beside if beside.is_file() else None
+        self.rejector = rejector if rejector is None or isinstance(rejector, Rejector) else (
+            Rejector.load(rejector))
+        self._check_rejector()
 
-    def __call__(self, clouds: list[np.ndarray]) -> np.ndarray:
-        """Class probabilities of point clouds already in the "up" frame (N x classes)."""
-        return self.grids(np.stack([voxelize(points, self.voxel) for points in clouds]))
+    def __call__(self, clouds: list[np.ndarray]) -> Assessment:
+        """Probabilities and acceptance of point clouds already in the "up" frame."""
+        return self.assess(np.stack([voxelize(points, self.voxel) for points in clouds]))
 
     def grids(self, voxels: np.ndarray) -> np.ndarray:
         """Class probabilities of occupancy grids, softened by the temperature (softmax of the
         logits / T: 1 leaves them as trained, > 1 makes them less confident)."""
-        probabilities = predict(self.model, voxels, self.batch_size)
+        return self._soften(predict(self.model, voxels, self.batch_size))
+
+    def activations(self, voxels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Logits (N x classes) and penultimate features (N x features) of occupancy grids."""
+        _, logits, features = batched(activations_step, self.model, voxels, self.batch_size)
+        return logits, features
+
+    def assess(self, voxels: np.ndarray) -> Assessment:
+        """Probabilities of occupancy grids (as `grids`) and the rejector's decision on each."""
+        probabilities, logits, features = batched(activations_step, self.model, voxels,
+                                                  self.batch_size)
+        if self.rejector is None:
+            return Assessment(self._soften(probabilities), np.ones(len(voxels), bool),
+                              np.full(len(voxels), np.nan))
+        scores = self.rejector.scores(logits, features)
+        return Assessment(self._soften(probabilities), self.rejector.passes(scores), scores)
+
+    def _soften(self, probabilities: np.ndarray) -> np.ndarray:
         if self.temperature == 1.0:
             return probabilities
         scaled = np.log(np.maximum(probabilities, 1e-30)) / self.temperature
         scaled = np.exp(scaled - scaled.max(axis=1, keepdims=True))
         return scaled / scaled.sum(axis=1, keepdims=True)
+
+    def _check_rejector(self) -> None:
+        """A rejector made for another model is refused before it scores anything."""
+        if self.rejector is None:
+            return
+        gaussians, width = self.rejector.gaussians, self.model.logits.in_features
+        if gaussians is not None and gaussians.means.shape[1] != width:
+            raise InputError(f"the rejector's Gaussians have {gaussians.means.shape[1]} features, "
+                             f"the model {width}")
+        if self.rejector.score == "not_other" and len(self.record["classes"]) != OTHER_INDEX + 1:
+            raise InputError("the rejector's not_other score needs a model with an `other` class")

@@ -1,0 +1,310 @@
+"""Open-set rejection: scores of how much a grid looks like the classes a model was trained on, the
+rejector that decides on them, and the figures that measure them.
+
+Every score is higher for a more in-distribution grid:
+
+- `max_softmax`: the top class probability (Hendrycks & Gimpel 2017);
+- `energy`: the negative free energy T logsumexp(logits / T) (Liu et al. 2020);
+- `mahalanobis`: minus the smallest Mahalanobis distance of the penultimate features to the class
+  means, under one covariance shared by the classes (Lee et al. 2018);
+- `not_other`: 1 - p(other), for a model trained with the negative class `other` (label 4).
+
+Scores read the raw logits (temperature 1), so a rejector does not change when a classifier's
+temperature is calibrated. A `Rejector` accepts a grid whose score reaches its threshold: the
+quantile of in-distribution scores that rejects the target fraction of them. Saved as
+`rejector.json` beside a checkpoint, `model.inference.Classifier` loads it;
+
+    python -m model.openset checkpoint=RUN score=mahalanobis target=0.05 [size=400] [out=DIR]
+
+fits one on the checkpoint's recipe: the Gaussians on its training split, the threshold on its
+validation split (`size` shapes each).
+"""
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy.special import logsumexp, softmax
+from scipy.stats import rankdata
+
+from shapes import InputError
+from shapes.atomic import write_json
+
+REJECTOR_FILE = "rejector.json"
+OTHER_INDEX = 4  # the negative class's label, after the four shapes
+
+
+def _logits(logits) -> np.ndarray:
+    logits = np.asarray(logits, float)
+    if logits.ndim != 2 or not np.isfinite(logits).all():
+        raise InputError(f"logits must be a finite (N x classes) array, got shape {logits.shape}")
+    return logits
+
+
+def max_softmax(logits) -> np.ndarray:
+    """The top class probability of each row of logits."""
+    return softmax(_logits(logits), axis=1).max(axis=1)
+
+
+def energy(logits, temperature: float = 1.0) -> np.ndarray:
+    """The negative free energy of each row of logits, T logsumexp(logits / T)."""
+    if not temperature > 0:
+        raise InputError(f"temperature must be > 0, got {temperature}")
+    return temperature * logsumexp(_logits(logits) / temperature, axis=1)
+
+
+def not_other(logits) -> np.ndarray:
+    """1 - p(other) of a five-class model's logits."""
+    logits = _logits(logits)
+    if logits.shape[1] != OTHER_INDEX + 1:
+        raise InputError(f"not_other needs a model with an `other` output (5 classes), got "
+                         f"{logits.shape[1]}")
+    return 1 - softmax(logits, axis=1)[:, OTHER_INDEX]
+
+
+@dataclass(frozen=True)
+class Gaussians:
+    """Class-conditional Gaussians of features with a shared covariance: the class means
+    (classes x features) and the precision, the covariance's inverse (features x features)."""
+
+    means: np.ndarray
+    precision: np.ndarray
+
+    @classmethod
+    def fit(cls, features, labels, shrinkage: float = 0.1) -> "Gaussians":
+        """Means and covariance of in-distribution features. The covariance is shrunk towards its
+        mean variance by `shrinkage` (0..1): ReLU features have dead units and there are fewer
+        shapes than a full-rank covariance of a few hundred features needs."""
+        features, labels = np.asarray(features, float), np.asarray(labels)
+        if features.ndim != 2 or labels.shape != (len(features),):
+            raise InputError(f"features must be (N x D) with one label each, got "
+                             f"{features.shape} and {labels.shape}")
+        if not 0 <= shrinkage <= 1:
+            raise InputError(f"shrinkage must lie in 0..1, got {shrinkage}")
+        classes = np.unique(labels)
+        if len(classes) == 0 or not np.array_equal(classes, np.arange(classes.max() + 1)):
+            raise InputError(f"every class 0..{labels.max(initial=0)} needs features, got "
+                             f"{classes.tolist()}")
+        means = np.stack([features[labels == c].mean(axis=0) for c in classes])
+        centred = features - means[labels]
+        covariance = centred.T @ centred / len(features)
+        target = np.trace(covariance) / len(covariance) * np.eye(len(covariance))
+        return cls(means, np.linalg.pinv((1 - shrinkage) * covariance + shrinkage * target,
+                                         hermitian=True))
+
+    def distances(self, features) -> np.ndarray:
+        """Mahalanobis distance of each row of features to each class mean (N x classes)."""
+        features = np.asarray(features, float)
+        if features.ndim != 2 or features.shape[1] != self.means.shape[1]:
+            raise InputError(f"features must be (N x {self.means.shape[1]}), got "
+                             f"{features.shape}")
+        offsets = features[:, None, :] - self.means[None]
+        squared = np.einsum("ncd,de,nce->nc", offsets, self.precision, offsets)
+        return np.sqrt(np.maximum(squared, 0))
+
+
+def mahalanobis(features, gaussians: Gaussians) -> np.ndarray:
+    """Minus the smallest Mahalanobis distance of each row of features to a class mean."""
+    return -gaussians.distances(features).min(axis=1)
+
+
+LOGIT_SCORES = {"max_softmax": max_softmax, "energy": energy, "not_other": not_other}
+SCORES = (*LOGIT_SCORES, "mahalanobis")
+
+
+def check_score(name: str) -> str:
+    if name not in SCORES:
+        raise InputError(f"unknown score {name!r} (known: {', '.join(SCORES)})")
+    return name
+
+
+def score_of(name: str, logits, features, gaussians: Gaussians | None = None) -> np.ndarray:
+    """The score `name` of each grid from its logits and penultimate features."""
+    if check_score(name) == "mahalanobis":
+        if gaussians is None:
+            raise InputError("the mahalanobis score needs Gaussians fitted on features")
+        return mahalanobis(features, gaussians)
+    return LOGIT_SCORES[name](logits)
+
+
+def _scores(values, name: str) -> np.ndarray:
+    values = np.asarray(values, float)
+    if values.ndim != 1 or len(values) == 0 or not np.isfinite(values).all():
+        raise InputError(f"{name} must be a non-empty list of finite scores")
+    return values
+
+
+def _fraction(name: str, value: float) -> float:
+    if not 0 < value < 1:
+        raise InputError(f"{name} must lie strictly between 0 and 1, got {value}")
+    return float(value)
+
+
+def threshold_at(in_scores, false_rejection: float = 0.05) -> float:
+    """The threshold that rejects (score below it) the fraction `false_rejection` of in-distribution
+    scores, rounded down to whole scores: the k-th smallest score, k = floor(fraction * n)."""
+    in_scores = np.sort(_scores(in_scores, "in-distribution scores"))
+    rejected = int(np.floor(_fraction("false_rejection", false_rejection) * len(in_scores)
+                            + 1e-9))  # 0.05 * 100 is 5, not 4.999...
+    return float(in_scores[rejected])
+
+
+def auroc(in_scores, out_scores) -> float:
+    """The probability that an in-distribution score exceeds an out-of-distribution one, ties
+    counted half (the Mann-Whitney U statistic over the pairs)."""
+    in_scores = _scores(in_scores, "in-distribution scores")
+    out_scores = _scores(out_scores, "out-of-distribution scores")
+    ranks = rankdata(np.concatenate([in_scores, out_scores]))[:len(in_scores)]
+    pairs_won = ranks.sum() - len(in_scores) * (len(in_scores) + 1) / 2
+    return float(pairs_won / (len(in_scores) * len(out_scores)))
+
+
+def rejection_at(in_scores, out_scores, false_rejection: float = 0.05) -> float:
+    """The fraction of out-of-distribution scores rejected by the threshold that rejects the
+    fraction `false_rejection` of in-distribution ones."""
+    threshold = threshold_at(in_scores, false_rejection)
+    return float(np.mean(_scores(out_scores, "out-of-distribution scores") < threshold))
+
+
+@dataclass(frozen=True)
+class Rejector:
+    """Accepts a grid whose `score` (one of SCORES) is at least `threshold`; `mahalanobis` scores
+    with its `gaussians`."""
+
+    score: str
+    threshold: float
+    target_false_rejection: float
+    gaussians: Gaussians | None = None
+
+    def __post_init__(self):
+        if (check_score(self.score) == "mahalanobis") != (self.gaussians is not None):
+            raise InputError("a rejector has Gaussians if and only if its score is mahalanobis")
+        _fraction("target_false_rejection", self.target_false_rejection)
+
+    @classmethod
+    def fit(cls, score: str, in_scores, target_false_rejection: float = 0.05,
+            gaussians: Gaussians | None = None) -> "Rejector":
+        """The rejector of `score` that rejects the fraction `target_false_rejection` of these
+        in-distribution scores (held out from what the Gaussians were fitted on)."""
+        return cls(score, threshold_at(in_scores, target_false_rejection),
+                   target_false_rejection, gaussians)
+
+    def scores(self, logits, features) -> np.ndarray:
+        """The score of each grid from its logits and its penultimate features."""
+        return score_of(self.score, logits, features, self.gaussians)
+
+    def passes(self, scores) -> np.ndarray:
+        """Whether each score reaches the threshold."""
+        return np.asarray(scores) >= self.threshold
+
+    def accepts(self, logits, features) -> np.ndarray:
+        """Whether each grid is accepted as one of the model's classes."""
+        return self.passes(self.scores(logits, features))
+
+    def to_record(self) -> dict:
+        record = {"score": self.score, "threshold": self.threshold,
+                  "target_false_rejection": self.target_false_rejection}
+        if self.gaussians is not None:
+            record["gaussians"] = {"means": self.gaussians.means.tolist(),
+                                   "precision": self.gaussians.precision.tolist()}
+        return record
+
+    @classmethod
+    def from_record(cls, record: dict) -> "Rejector":
+        try:
+            gaussians = record.get("gaussians")
+            return cls(record["score"], float(record["threshold"]),
+                       float(record["target_false_rejection"]),
+                       None if gaussians is None else Gaussians(np.array(gaussians["means"], float),
+                                                                np.array(gaussians["precision"],
+                                                                         float)))
+        except (KeyError, TypeError, ValueError, AttributeError) as error:
+            raise InputError(f"not a rejector record: {type(error).__name__} {error}") from None
+
+    def save(self, folder) -> Path:
+        """Write `folder`/rejector.json atomically; returns its path."""
+        path = Path(folder) / REJECTOR_FILE
+        write_json(path, self.to_record())
+        return path
+
+    @classmethod
+    def load(cls, path) -> "Rejector":
+        """From a rejector.json, or the one in a folder."""
+        path = Path(path)
+        path = path / REJECTOR_FILE if path.is_dir() else path
+        try:
+            record = json.loads(path.read_text())
+        except (OSError, ValueError) as error:
+            raise InputError(f"{path}: cannot read a rejector ({error})") from None
+        try:
+            return cls.from_record(record)
+        except InputError as error:
+            raise InputError(f"{path}: {error}") from None
+
+
+def fit_for_checkpoint(checkpoint, score: str, target: float = 0.05, size: int = 400) -> Rejector:
+    """A rejector for a checkpoint, fitted on `size` shapes of its recipe: the threshold on the
+    validation split, the Gaussians (mahalanobis) on the training split, so that the threshold is
+    set on features they were not fitted on. Shapes of the negative class are left out."""
+    from model.inference import Classifier
+    from shapes.dataset import DatasetSpec, generate
+
+    check_score(score)
+    _fraction("target", target)
+    classifier = Classifier(checkpoint, rejector=None)
+    splits = {"val": size} | ({"train": size} if score == "mahalanobis" else {})
+    data = generate(DatasetSpec.from_config(classifier.record["dataset"] | {"splits": splits}))
+
+    def known(split):
+        """Logits, features and labels of a split's shapes of the four classes."""
+        keep = data[split].labels < OTHER_INDEX
+        logits, features = classifier.activations(data[split].voxels[keep])
+        return logits, features, data[split].labels[keep]
+
+    gaussians = None
+    if score == "mahalanobis":
+        _, features, labels = known("train")
+        gaussians = Gaussians.fit(features, labels)
+    logits, features, _ = known("val")
+    return Rejector.fit(score, score_of(score, logits, features, gaussians), target, gaussians)
+
+
+def main(argv=None) -> None:
+    import argparse
+    import sys
+
+    from model.checkpoint import resolve
+
+    parser = argparse.ArgumentParser(
+        description="Fit an open-set rejector for a checkpoint (model.openset's docstring).",
+        usage="python -m model.openset checkpoint=RUN score=mahalanobis target=0.05 "
+              "[size=400] [out=DIR]")
+    parser.add_argument("settings", nargs="*", metavar="KEY=VALUE")
+    settings = {"checkpoint": "default", "score": "mahalanobis", "target": "0.05", "size": "400",
+                "out": None}
+    try:
+        for item in parser.parse_args(argv).settings:
+            key, sep, value = item.partition("=")
+            if not sep or key not in settings:
+                raise InputError(f"expected KEY=VALUE with KEY one of {', '.join(settings)}, "
+                                 f"got {item!r}")
+            settings[key] = value
+        try:
+            target, size = float(settings["target"]), int(settings["size"])
+        except ValueError as error:
+            raise InputError(f"target must be a number and size an integer ({error})") from None
+        if size < 2:
+            raise InputError(f"size must be an integer >= 2, got {size}")
+        rejector = fit_for_checkpoint(settings["checkpoint"], settings["score"], target, size)
+        out = Path(settings["out"]) if settings["out"] else resolve(settings["checkpoint"])
+        out.mkdir(parents=True, exist_ok=True)
+        path = rejector.save(out)
+    except InputError as error:
+        sys.exit(f"error: {error}")
+    print(f"{rejector.score}: threshold {rejector.threshold:.6g} rejects "
+          f"{rejector.target_false_rejection:.0%} of the validation shapes; {path}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,139 @@
+"""Open-set scores, the rejector and its figures on hand-made logits and features with known
+answers; the rejector fitted for a checkpoint and loaded by the classifier."""
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from model import checkpoint as ckpt
+from model.inference import Classifier
+from model.openset import (
+    REJECTOR_FILE,
+    Gaussians,
+    Rejector,
+    auroc,
+    energy,
+    mahalanobis,
+    max_softmax,
+    not_other,
+    rejection_at,
+    threshold_at,
+)
+from shapes import InputError
+from tests.helpers import run_module
+
+
+def _one_line(error) -> str:
+    message = str(error.value)
+    assert "\n" not in message
+    return message
+
+
+def test_auroc_counts_pairs_won_and_ties_half():
+    assert auroc([5, 6, 7], [1, 2, 3]) == 1.0
+    assert auroc([1, 2, 3], [5, 6, 7]) == 0.0
+    assert auroc([2, 2, 2], [2, 2]) == 0.5
+    # Pairs (in, out): (1, 2) lost, (1, 3) lost, (2, 2) a tie, (2, 3) lost.
+    assert auroc([1, 2], [2, 3]) == pytest.approx(0.125)
+    with pytest.raises(InputError, match="non-empty list of finite scores"):
+        auroc([], [1.0])
+
+
+def test_the_threshold_rejects_exactly_the_target_fraction():
+    scores = np.random.default_rng(0).permutation(100).astype(float)
+    assert threshold_at(scores, 0.05) == 5.0
+    assert np.sum(scores < threshold_at(scores, 0.07)) == 7
+    assert rejection_at(scores, np.arange(10.0), 0.05) == 0.5
+    rejector = Rejector.fit("energy", scores, 0.05)
+    assert rejector.threshold == 5.0 and rejector.passes(scores).sum() == 95
+
+
+def test_softmax_energy_and_other_scores_of_known_logits():
+    assert max_softmax([[0, 0, 0, 0]]) == pytest.approx([0.25])
+    assert max_softmax([[np.log(3), 0]]) == pytest.approx([0.75])
+    assert energy([[0, 0, 0, 0]]) == pytest.approx([np.log(4)])
+    assert energy([[2, 2]], temperature=2) == pytest.approx([2 * (1 + np.log(2))])
+    assert not_other([[0, 0, 0, 0, 0]]) == pytest.approx([0.8])
+    with pytest.raises(InputError, match="needs a model with an `other` output"):
+        not_other([[0, 0, 0, 0]])
+
+
+def test_mahalanobis_distances_to_two_clusters_with_a_shared_covariance():
+    # Four points about each mean: the covariance is diag(1, 4) exactly.
+    offsets = np.array([[1, 0], [-1, 0], [0, 2], [0, -2]]) * np.sqrt(2)
+    means = np.array([[0.0, 0.0], [10.0, 0.0]])
+    features = np.concatenate([means[0] + offsets, means[1] + offsets])
+    gaussians = Gaussians.fit(features, np.repeat([0, 1], 4), shrinkage=0.0)
+    assert np.allclose(gaussians.means, means)
+    assert np.allclose(gaussians.precision, np.diag([1, 0.25]))
+    assert np.allclose(gaussians.distances([[5, 0], [0, 4]]), [[5, 5], [2, np.hypot(10, 2)]])
+    assert np.allclose(mahalanobis([[10, 0], [5, 0], [0, 4]], gaussians), [0, -5, -2])
+    # Shrunk all the way, the covariance is the mean variance (2.5) in every direction.
+    assert np.allclose(Gaussians.fit(features, np.repeat([0, 1], 4), shrinkage=1.0).precision,
+                       np.eye(2) / 2.5)
+    with pytest.raises(InputError, match=r"every class 0\.\.2 needs features"):
+        Gaussians.fit(features, np.repeat([0, 2], 4))
+
+
+def test_a_rejector_survives_its_json_record(tmp_path):
+    rng = np.random.default_rng(1)
+    features, labels = rng.normal(size=(40, 3)), np.repeat([0, 1, 2, 3], 10)
+    gaussians = Gaussians.fit(features, labels)
+    rejector = Rejector.fit("mahalanobis", mahalanobis(features, gaussians), 0.1, gaussians)
+    again = Rejector.from_record(json.loads(json.dumps(rejector.to_record())))
+    assert (again.score, again.threshold, again.target_false_rejection) == (
+        "mahalanobis", rejector.threshold, 0.1)
+    assert np.array_equal(again.gaussians.means, gaussians.means)
+    assert np.array_equal(again.gaussians.precision, gaussians.precision)
+    loaded = Rejector.load(rejector.save(tmp_path))
+    probe = rng.normal(size=(20, 3)) * 2
+    assert np.array_equal(loaded.accepts(None, probe), rejector.accepts(None, probe))
+    plain = Rejector.fit("max_softmax", [0.5, 0.9, 0.99], 0.5)
+    assert Rejector.from_record(plain.to_record()) == plain
+    (tmp_path / "bad.json").write_text('{"score": "energy"}')
+    with pytest.raises(InputError, match=r"bad\.json: not a rejector record"):
+        Rejector.load(tmp_path / "bad.json")
+
+
+def test_bad_score_names_and_targets_are_one_line_errors():
+    with pytest.raises(InputError, match="unknown score 'entropy'") as error:
+        Rejector.fit("entropy", [1.0, 2.0])
+    assert "max_softmax" in _one_line(error)
+    for target in (0.0, 1.0, 1.5, -0.1):
+        with pytest.raises(InputError, match="must lie strictly between 0 and 1") as error:
+            Rejector.fit("energy", [1.0, 2.0], target)
+        _one_line(error)
+    with pytest.raises(InputError, match="if and only if its score is mahalanobis"):
+        Rejector("mahalanobis", 0.0, 0.05)
+
+
+@pytest.fixture(scope="module")
+def checkpoint_copy(tmp_path_factory):
+    """The shipped checkpoint, copied: rejectors are written beside the copy."""
+    folder = tmp_path_factory.mktemp("checkpoint") / "default"
+    shutil.copytree(ckpt.PRETRAINED / "default", folder)
+    return folder
+
+
+def test_a_rejector_fitted_for_a_checkpoint_is_loaded_beside_it(checkpoint_copy, tmp_path):
+    done = run_module("model.openset", f"checkpoint={checkpoint_copy}", "score=mahalanobis",
+                      "target=0.1", "size=24", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    saved = Rejector.load(checkpoint_copy / REJECTOR_FILE)
+    assert saved.score == "mahalanobis" and saved.gaussians.means.shape == (4, 180)
+
+    speckle = (np.random.default_rng(0).random((3, 30, 30, 30)) < 0.05).astype(np.uint8)
+    judged = Classifier(checkpoint_copy).assess(speckle)
+    plain = Classifier(checkpoint_copy, rejector=None)
+    assert np.array_equal(judged.probabilities, plain.grids(speckle))
+    assert np.array_equal(judged.accepted, judged.scores >= saved.threshold)
+    assert plain.assess(speckle).accepted.all() and np.isnan(plain.assess(speckle).scores).all()
+
+    narrow = Rejector("mahalanobis", 0.0, 0.05, Gaussians(np.zeros((4, 3)), np.eye(3)))
+    with pytest.raises(InputError, match="Gaussians have 3 features, the model 180"):
+        Classifier(checkpoint_copy, rejector=narrow)
+    failed = run_module("model.openset", f"checkpoint={checkpoint_copy}", "score=entropy",
+                        cwd=tmp_path)
+    assert failed.returncode == 1 and failed.stderr.strip().startswith("error: unknown score")
