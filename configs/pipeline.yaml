@@ -7,6 +7,8 @@ defaults:
 
 input: null
 checkpoint: default
+rejector: beside      # open-set rejector (model.openset): beside = the checkpoint folder's
+                      # rejector.json if it has one; null: none; or a rejector.json path
 merge: false          # a list of files is several views of one scene
 
 hydra:

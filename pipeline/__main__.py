@@ -1,6 +1,7 @@
 """Hydra entry point: scanned scenes to classified objects and grasping points.
 
-    python -m pipeline input=PATH [checkpoint=default] [merge=true] [sensor=kinect|laser]
+    python -m pipeline input=PATH [checkpoint=default] [rejector=beside|null|FILE] [merge=true]
+                      [sensor=kinect|laser]
 
 PATH is a cloud file, a folder (each cloud file one scene) or a list `[a.pcd,b.pcd]`; with
 `merge=true` a list is several views of one scene. Each scene's result.json, PLY files and PNG
@@ -91,7 +92,7 @@ def main(config: DictConfig) -> None:
             else config.input, config.merge)]
         if not work:
             raise InputError(f"no point cloud files in {config.input}")
-        classifier = Classifier(config.checkpoint)
+        classifier = Classifier(config.checkpoint, rejector=config.rejector)
     except InputError as error:
         sys.exit(f"error: {error}")
     failed = 0

@@ -1,11 +1,13 @@
 """Classifying the objects of a scene: parts, the shared voxelizer, the confidence loop.
 
 An object is first classified whole. Below the confidence threshold (the thesis: 0.7) it is split
-into parts by region growing and each part is classified; a part still below the threshold is
-split again with the curvature threshold and the neighbour count reduced by 20 %, up to the
-iteration limit (3). What stays uncertain goes to recovery: class `unknown`, gripped by its
-bounding box. Points are rotated into the frame of the support plane ("up" = z) before they are
-voxelized, as the training grids are.
+into parts by region growing and each part is classified; a part still below the threshold is split
+again with the curvature threshold and the neighbour count reduced by 20 %, up to the iteration
+limit (3). What stays uncertain goes to recovery: class `unknown`, gripped by its bounding box. A
+classifier with an open-set rejector (model.openset) may refuse a cloud as none of the four classes:
+a refused object or part counts as uncertain, whatever its confidence, so an object refused whole is
+split into parts, and with no part accepted it is `unknown`. Points are rotated into the frame of
+the support plane ("up" = z) before they are voxelized, as the training grids are.
 """
 
 from dataclasses import dataclass, field, replace
@@ -47,6 +49,8 @@ class Part:
     index: np.ndarray  # into the object's points
     probabilities: np.ndarray
     iteration: int
+    accepted: bool = True  # by the classifier's open-set rejector
+    score: float = float("nan")  # the rejector's score (NaN: no rejector)
 
     @property
     def label(self) -> str:
@@ -56,10 +60,15 @@ class Part:
     def confidence(self) -> float:
         return float(np.max(self.probabilities))
 
+    def sure(self, threshold: float) -> bool:
+        """Accepted by the rejector and at least `threshold` confident."""
+        return self.accepted and self.confidence >= threshold
+
 
 @dataclass
 class ObjectClass:
-    """The class of a whole object (or `unknown`), and the parts it was decided from."""
+    """The class of a whole object (or `unknown`), and the parts it was decided from. `rejected`:
+    the rejector refused the object whole (its `score`); parts may still have been accepted."""
 
     label: str
     confidence: float
@@ -67,6 +76,8 @@ class ObjectClass:
     iterations: int
     recovery: bool
     parts: list[Part] = field(default_factory=list)
+    rejected: bool = False
+    score: float = float("nan")
 
 
 def up_frame(up: np.ndarray) -> np.ndarray:
@@ -78,16 +89,27 @@ def up_frame(up: np.ndarray) -> np.ndarray:
     return np.stack([x, np.cross(z, x), z])
 
 
+def assess_parts(classifier, local: np.ndarray, indices: list[np.ndarray],
+                 iteration: int) -> list[Part]:
+    """Each index set of the object's points (in the "up" frame) classified as one part."""
+    assessment = classifier([local[index] for index in indices])
+    return [Part(index, probabilities, iteration, bool(accepted), float(score))
+            for index, probabilities, accepted, score in zip(indices, *assessment, strict=True)]
+
+
 def classify_object(points: np.ndarray, up: np.ndarray, classifier, spec: PartSpec = PartSpec(),
                     viewpoint=(0.0, 0.0, 0.0)) -> ObjectClass:
-    """Decide an object's class by the confidence loop (see the module's docstring)."""
+    """Decide an object's class by the confidence loop (see the module's docstring).
+
+    `classifier(clouds)` gives a model.inference.Assessment: per cloud its probabilities, whether
+    the rejector accepts it, and its score."""
     local = points @ up_frame(up).T
-    whole = classifier([local])[0]
-    if whole.max() >= spec.confidence or len(points) < 2 * spec.min_part:
-        sure = bool(whole.max() >= spec.confidence)
-        return ObjectClass(CLASSES[int(np.argmax(whole))] if sure else UNKNOWN,
-                           float(whole.max()), whole, 1, not sure,
-                           [Part(np.arange(len(points)), whole, 1)])
+    [whole] = assess_parts(classifier, local, [np.arange(len(points))], 1)
+    rejection = {"rejected": not whole.accepted, "score": whole.score}
+    if whole.sure(spec.confidence) or len(points) < 2 * spec.min_part:
+        sure = whole.sure(spec.confidence)
+        return ObjectClass(whole.label if sure else UNKNOWN, whole.confidence, whole.probabilities,
+                           1, not sure, [whole], **rejection)
     normals = estimate_normals(points, spec.normal_radius, viewpoint,
                                max_neighbours=spec.neighbours)
     confident, pending, current = [], [np.arange(len(points))], spec
@@ -100,20 +122,16 @@ def classify_object(points: np.ndarray, up: np.ndarray, classifier, spec: PartSp
         if not split:
             break
         uncertain = []
-        for index, probabilities in zip(split, classifier([local[i] for i in split]),
-                                        strict=True):
-            part = Part(index, probabilities, iteration)
-            if part.confidence >= spec.confidence:
-                confident.append(part)
-            else:
-                uncertain.append(part)
+        for part in assess_parts(classifier, local, split, iteration):
+            (confident if part.sure(spec.confidence) else uncertain).append(part)
         pending = [part.index for part in uncertain]
         if not pending:
             break
         current = replace(current, curvature=current.curvature * (1 - spec.reduction),
                           neighbours=max(3, round(current.neighbours * (1 - spec.reduction))))
     if not confident:
-        return ObjectClass(UNKNOWN, float(whole.max()), whole, spec.iterations, True, uncertain)
+        return ObjectClass(UNKNOWN, whole.confidence, whole.probabilities, spec.iterations, True,
+                           uncertain, **rejection)
     # The object takes the class that covers most of its confidently classified points.
     sizes = np.array([len(part.index) for part in confident])
     votes = np.bincount([int(np.argmax(p.probabilities)) for p in confident], weights=sizes,
@@ -123,4 +141,4 @@ def classify_object(points: np.ndarray, up: np.ndarray, classifier, spec: PartSp
     confidence = float(np.average([p.confidence for p in confident], weights=sizes * mine))
     probabilities = np.average([p.probabilities for p in confident], axis=0, weights=sizes)
     return ObjectClass(label, confidence, probabilities, max(p.iteration for p in confident),
-                       False, confident + uncertain)
+                       False, confident + uncertain, **rejection)

@@ -2,9 +2,10 @@
 
 The stages are exposed so that callers (the evaluation) reuse what they have already computed:
 `segment` downsamples and segments a cloud, `process_segmented` classifies, fits and grasps each
-object of a segmented scene; `process_scene` chains them. Each returns the scene's result (what
-`result.json` holds) and the arrays the figures are drawn from; `write_outputs` writes
-result.json, PLY files and a PNG preview.
+object of a segmented scene (an object the classifier's rejector refused whole is `rejected` in its
+result, with its open-set `score`: null without a rejector); `process_scene` chains them. Each
+returns the scene's result (what `result.json` holds) and the arrays the figures are drawn from;
+`write_outputs` writes result.json, PLY files and a PNG preview.
 """
 
 import time
@@ -116,8 +117,10 @@ def process_segmented(scene: SegmentedScene, classifier,
             "confidence": decision.confidence,
             "probabilities": np.asarray(decision.probabilities).tolist(),
             "iterations": decision.iterations, "recovery": decision.recovery,
+            "rejected": decision.rejected, "score": decision.score,
             "parts": [{"n_points": len(p.index), "class": p.label, "confidence": p.confidence,
-                       "iteration": p.iteration} for p in decision.parts],
+                       "iteration": p.iteration, "rejected": not p.accepted, "score": p.score}
+                      for p in decision.parts],
             "primitive": {"kind": fit.primitive.kind, **fit.primitive.parameters(),
                           "residual": fit.residual, "dims": fit.primitive.dims.tolist(),
                           "rotation": fit.primitive.rotation.tolist(),

@@ -1,9 +1,13 @@
 import numpy as np
 import pytest
 
-from model.inference import Classifier
+from model.inference import Assessment, Classifier
 from pipeline.classify import UNKNOWN, PartSpec, classify_object, up_frame
+from pipeline.io import Cloud
+from pipeline.scene import SegmentedScene, process_segmented
+from pipeline.segmentation import SceneSegments
 from shapes.dataset import DatasetSpec, render_shape
+from shapes.kinds import RECOVERY_KIND
 
 
 def _plane(n, offset):
@@ -13,15 +17,20 @@ def _plane(n, offset):
 
 
 class Fake:
-    """Sure of "cube" for clouds of at most `limit` points, unsure otherwise; counts calls."""
+    """Sure of "cube" for clouds of at most `limit` points, unsure otherwise; counts calls. Its
+    rejector refuses clouds of more than `accept_limit` points (score: minus the points)."""
 
-    def __init__(self, limit):
-        self.limit, self.calls = limit, 0
+    def __init__(self, limit, accept_limit=None):
+        self.limit, self.accept_limit, self.calls = limit, accept_limit, 0
 
     def __call__(self, clouds):
         self.calls += 1
-        return np.array([[0.9, 0.05, 0.03, 0.02] if len(c) <= self.limit else
-                         [0.4, 0.3, 0.2, 0.1] for c in clouds])
+        sizes = np.array([len(c) for c in clouds])
+        probabilities = np.array([[0.9, 0.05, 0.03, 0.02] if size <= self.limit else
+                                  [0.4, 0.3, 0.2, 0.1] for size in sizes])
+        if self.accept_limit is None:
+            return Assessment(probabilities, np.ones(len(sizes), bool), np.full(len(sizes), np.nan))
+        return Assessment(probabilities, sizes <= self.accept_limit, -sizes.astype(float))
 
 
 def test_up_frame_takes_up_to_z():
@@ -57,6 +66,45 @@ def test_what_stays_uncertain_goes_to_recovery():
     result = classify_object(points, [0, 0, 1], Fake(limit=10), PartSpec(
         normal_radius=0.03, neighbours=10, smoothness_deg=10, min_part=20), viewpoint=(0, -1, 1))
     assert result.label == UNKNOWN and result.recovery
+    assert not result.rejected and np.isnan(result.score)
+
+
+PLATES = PartSpec(normal_radius=0.03, neighbours=10, smoothness_deg=10, min_part=20)
+
+
+def _plates():
+    floor = _plane(20, 0)
+    return np.concatenate([floor, floor[:, [0, 2, 1]] + np.array([0, 0.2, 0.01])])
+
+
+def test_an_object_rejected_whole_and_in_parts_is_unknown_however_confident():
+    result = classify_object(_plates(), [0, 0, 1], Fake(limit=10_000, accept_limit=10),
+                             PLATES, viewpoint=(0.1, -1, 1))
+    assert (result.label, result.recovery, result.rejected) == (UNKNOWN, True, True)
+    assert result.score == -800 and result.confidence == 0.9
+    assert result.parts and all(not part.accepted for part in result.parts)
+
+
+def test_an_object_rejected_whole_takes_the_class_of_its_accepted_parts():
+    result = classify_object(_plates(), [0, 0, 1], Fake(limit=10_000, accept_limit=400),
+                             PLATES, viewpoint=(0.1, -1, 1))
+    assert (result.label, result.recovery, result.rejected) == ("cube", False, True)
+    assert len(result.parts) == 2 and all(part.accepted for part in result.parts)
+
+
+def test_a_rejected_object_goes_to_recovery_flagged_in_the_result():
+    points = _plates()
+    scene = SegmentedScene(Cloud(points, {}, np.array([0.1, -1, 1]), "plates"),
+                           SceneSegments(None, np.array([], int), np.array([0.0, 0, 1]),
+                                         [np.arange(len(points))]), len(points), {})
+    small = Fake(limit=10_000, accept_limit=10)
+    [item] = process_segmented(scene, small)[0]["objects"]
+    assert (item["class"], item["recovery"], item["rejected"], item["score"]) == (
+        UNKNOWN, True, True, -800.0)
+    assert item["primitive"]["kind"] == RECOVERY_KIND
+    assert all(part["rejected"] for part in item["parts"])
+    [kept] = process_segmented(scene, Fake(limit=10_000))[0]["objects"]
+    assert (kept["class"], kept["rejected"]) == ("cube", False) and np.isnan(kept["score"])
 
 
 @pytest.fixture(scope="module")
@@ -69,6 +117,8 @@ def test_the_shipped_classifier_knows_generated_shapes(shipped):
     kinds = ["cube", "cylinder", "cone", "sphere"] * 3
     clouds = [render_shape(k, np.random.default_rng(100 + i), spec).points
               for i, k in enumerate(kinds)]
-    predicted = shipped([c.astype(float) for c in clouds]).argmax(axis=1)
+    assessment = shipped([c.astype(float) for c in clouds])
+    predicted = assessment.probabilities.argmax(axis=1)
+    assert assessment.accepted.all()  # no rejector is shipped beside the default checkpoint
     assert np.mean([["cube", "cylinder", "cone", "sphere"][p] == k
                     for p, k in zip(predicted, kinds, strict=True)]) >= 0.75

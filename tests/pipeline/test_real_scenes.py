@@ -46,6 +46,6 @@ def test_the_shipped_classifier_names_real_objects(labelled):
         rotation = up_frame(segments.up)
         for kind, truth in truths:
             if kind != "other":
-                probabilities = classifier([cloud.points[truth] @ rotation.T])[0]
+                probabilities = classifier([cloud.points[truth] @ rotation.T]).probabilities[0]
                 right.append(CLASSES[probabilities.argmax()] == kind)
     assert np.mean(right) >= 0.85
