@@ -7,6 +7,8 @@ defaults:
   - override hydra/job_logging: disabled
 
 checkpoint: default   # the shipped model, or a training run's folder
+rejector: beside      # open-set rejector (model.openset): beside = the checkpoint folder's
+                      # rejector.json if it has one; null: none; or a rejector.json path
 test: null            # synthetic split(s): DIR/test.npz, or a list
 real: null            # manifest(s) in ../shared/real/README.md's format, or a list
 sweep: null           # a training sweep's folder (multirun/train/...): compare its runs

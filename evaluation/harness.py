@@ -131,8 +131,9 @@ def score_splits(classifier: Classifier, paths: list[Path], size: int) -> dict:
 def classify_objects(objects: list[LabelledObject], classifier, cache: SceneCache,
                      progress=None) -> tuple[list[dict], list[str]]:
     """Oracle segmentation: each object's points cut out by its labels, in its scene's "up"
-    frame, through the pipeline's confidence loop. One row per object, one message per object
-    that could not be read."""
+    frame, through the pipeline's confidence loop (`pred` is `unknown` for an object it sent to
+    recovery, a rejected one included). One row per object, one message per object that could
+    not be read."""
     rows, problems = [], []
     for item in progress(objects) if progress else objects:
         try:
@@ -150,6 +151,7 @@ def classify_objects(objects: list[LabelledObject], classifier, cache: SceneCach
                      "pred": decision.label, "confidence": decision.confidence,
                      **dict(zip(CLASSES, map(float, decision.probabilities), strict=True)),
                      "iterations": decision.iterations, "recovery": decision.recovery,
+                     "rejected": decision.rejected, "score": decision.score,
                      "n_points": len(index), "up": up_from, "note": item.note})
     return rows, problems
 
@@ -249,7 +251,7 @@ def synthetic_scenes(count: int, seed: int, spec: PipelineSpec) -> list[Labelled
 def evaluate(config, run: Path) -> dict:
     """What `configs/evaluate.yaml` asks for: the metrics, the report written into `run`."""
     spec = PipelineSpec.from_config(config)
-    classifier = Classifier(config.checkpoint)
+    classifier = Classifier(config.checkpoint, rejector=config.rejector)
     metrics = {"checkpoint": str(config.checkpoint), "versions": versions(),
                "seed": config.synthetic.seed}
     if config.calibrate:

@@ -8,6 +8,7 @@ import numpy as np
 
 from evaluation.labels import OTHER
 from model.metrics import confusion_matrix
+from pipeline.classify import UNKNOWN
 from shapes import CLASSES
 
 
@@ -122,15 +123,23 @@ def summary(true: list[str], predicted: list[str], probabilities: np.ndarray) ->
 
 
 def object_metrics(rows: list[dict]) -> dict:
+    """summary() of the four classes' objects, how many went to recovery and the fraction
+    predicted `unknown` (false_rejection); of the `other` objects, the same as `rejected`."""
     four = [r for r in rows if r["true"] != OTHER]
     others = [r for r in rows if r["true"] == OTHER]
     metrics = summary([r["true"] for r in four], [r["pred"] for r in four],
                       np.array([[r[c] for c in CLASSES] for r in four]).reshape(-1, len(CLASSES)))
     metrics["recovery"] = int(sum(r["recovery"] for r in four))
+    metrics["false_rejection"] = _unknown_fraction(four)
     metrics["other"] = {"n": len(others), "recovery": int(sum(r["recovery"] for r in others)),
+                        "rejected": _unknown_fraction(others),
                         "mean_confidence": float(np.mean([r["confidence"] for r in others]))
                         if others else float("nan")}
     return metrics
+
+
+def _unknown_fraction(rows: list[dict]) -> float:
+    return float(np.mean([r["pred"] == UNKNOWN for r in rows])) if rows else float("nan")
 
 
 def scene_metrics(object_rows: list[dict], scene_rows: list[dict]) -> dict:

@@ -92,7 +92,7 @@ def plot_objects(path, objects: list[tuple[str, np.ndarray]]) -> None:
 def write_report(run: Path, config, metrics: dict, object_rows, scene_object_rows, scene_rows,
                  problems, wrong_pictures) -> None:
     columns = ["cloud", "labels", "true", "pred", "confidence", *CLASSES, "iterations",
-               "recovery", "n_points", "up", "note"]
+               "recovery", "rejected", "score", "n_points", "up", "note"]
     write_csv(run / "objects.csv", object_rows, columns)
     write_csv(run / "scenes.csv", scene_rows,
                      ["scene", "objects", "clusters", "matched", "over", "under", "seconds"])
@@ -129,11 +129,13 @@ def write_report(run: Path, config, metrics: dict, object_rows, scene_object_row
                   sections[name], per_class_markdown(block["per_class"]),
                   f"![confusion](confusion_{name}.png)\n"]
     if "objects" in metrics:
-        other = metrics["objects"]["other"]
+        objects = metrics["objects"]
+        other = objects["other"]
         lines.append(f"`other` objects (none of the four shapes): {other['n']}, sent to "
-                     f"recovery {other['recovery']}, mean confidence "
-                     f"{other['mean_confidence']:.2f}. Every object's probabilities: "
-                     "[confidences.md](confidences.md).\n")
+                     f"recovery {other['recovery']} (rejected: {other['rejected']:.0%}), mean "
+                     f"confidence {other['mean_confidence']:.2f}; objects of the four shapes "
+                     f"falsely rejected: {objects['false_rejection']:.0%}. Every object's "
+                     "probabilities: [confidences.md](confidences.md).\n")
     if wrong_pictures:
         plot_objects(run / "wrong.png", wrong_pictures)
         lines.append("Misclassified objects, seen from the side in the support plane's frame:\n"

@@ -4,9 +4,16 @@ import numpy as np
 import pytest
 
 from evaluation.labels import camera_up, object_points, parse_labels, read_manifest
-from evaluation.metrics import calibration, confusion, fit_temperature, match, per_class
+from evaluation.metrics import (
+    calibration,
+    confusion,
+    fit_temperature,
+    match,
+    object_metrics,
+    per_class,
+)
 from pipeline.io import Cloud
-from shapes import InputError
+from shapes import CLASSES, InputError
 
 
 def test_labels_are_all_or_an_inclusive_range():
@@ -98,3 +105,23 @@ def test_temperature_softens_overconfident_logits():
 def test_camera_up_follows_the_optical_frame():
     assert np.allclose(camera_up(0), [0, -1, 0])
     assert np.allclose(camera_up(90), [0, 0, -1], atol=1e-12)
+
+
+def _row(true, pred, confidence=0.9):
+    probabilities = {c: 0.0 for c in CLASSES} | ({pred: confidence} if pred in CLASSES else {})
+    return {"true": true, "pred": pred, "confidence": confidence, "recovery": pred == "unknown",
+            **probabilities}
+
+
+def test_object_metrics_count_rejections_of_other_and_false_ones_of_the_four():
+    rows = [_row("cube", "cube"), _row("cube", "unknown", 0.99), _row("sphere", "sphere"),
+            _row("cone", "cylinder"), _row("other", "unknown", 1.0), _row("other", "cylinder"),
+            _row("other", "unknown", 0.5), _row("other", "cube", 0.6)]
+    metrics = object_metrics(rows)
+    assert metrics["n"] == 4 and metrics["accuracy"] == 0.5 and metrics["recovery"] == 1
+    assert metrics["false_rejection"] == 0.25
+    assert metrics["other"] == {"n": 4, "recovery": 2, "rejected": 0.5,
+                                "mean_confidence": pytest.approx(0.75)}
+    alone = object_metrics([_row("cube", "cube")])
+    assert alone["false_rejection"] == 0 and alone["other"]["n"] == 0
+    assert np.isnan(alone["other"]["rejected"])
