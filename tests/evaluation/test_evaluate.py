@@ -109,3 +109,25 @@ def test_real_objects_and_scenes_from_a_manifest(tmp_path):
     assert len(rows) == 1 + 5
     assert "## Not evaluated" in (run / "report.md").read_text()
     assert "learn0 20-29" in (run / "confidences.md").read_text()
+
+
+@pytest.mark.skipif(not (REAL / "manifest.csv").is_file(),
+                    reason=f"the real scans are not beside the project ({REAL})")
+def test_objects_the_rejector_refuses_are_predicted_unknown(tmp_path):
+    from model.openset import Rejector
+
+    manifest = tmp_path / "manifest.csv"
+    manifest.write_text("cloud,labels,class,note\n"
+                        f"{REAL}/objects/suturo_teabox.pcd,all,cube,single view\n"
+                        f"{REAL}/mosd/learn/learn33.pcd,40-49,other,bowl\n")
+    # No probability reaches 1.5: every cloud, whole or in parts, is refused.
+    refuse_all = Rejector("max_softmax", 1.5, 0.05).save(tmp_path)
+    result, run = _evaluate(tmp_path, f"real={manifest}", f"rejector={refuse_all}",
+                            "calibrate=false")
+    assert result.returncode == 0, result.stderr
+    objects = json.loads((run / "metrics.json").read_text())["objects"]
+    assert objects["false_rejection"] == 1.0
+    assert objects["other"]["n"] == 1 and objects["other"]["rejected"] == 1.0
+    rows = (run / "objects.csv").read_text().splitlines()
+    assert "rejected,score" in rows[0]
+    assert all(",unknown," in row and ",True," in row for row in rows[1:])
