@@ -39,7 +39,7 @@ def test_a_folder_of_scenes_gives_a_result_per_scene(tmp_path):
     assert len(good["objects"]) == 2
     for item in good["objects"]:
         assert {"id", "n_points", "class", "confidence", "probabilities", "iterations",
-                "recovery", "parts", "primitive", "grasp"} <= set(item)
+                "recovery", "rejected", "score", "parts", "primitive", "grasp"} <= set(item)
         named = {"cube": "size", "cylinder": "length", "cone": "half_angle_deg", "sphere": "radius"}
         assert named[item["primitive"]["kind"]] in item["primitive"]
     assert {"up", "background", "timings_s"} <= set(good)
