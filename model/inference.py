@@ -85,7 +85,7 @@ class Classifier:
         self.voxel = VoxelSpec(**self.record["dataset"]["voxel"])
         self.batch_size = batch_size
         self.temperature = temperature
-        if isinstance(rejector, str) and rejector == BESIDE:
+        if rejector == BESIDE:
             beside = resolve(checkpoint) / REJECTOR_FILE
             rejector = beside if beside.is_file() else None
         self.rejector = rejector if rejector is None or isinstance(rejector, Rejector) else (
