@@ -33,8 +33,9 @@ from model.inference import Classifier, versions
 from pipeline.classify import classify_object, up_frame
 from pipeline.io import Cloud, read_cloud
 from pipeline.scene import PipelineSpec, SegmentedScene, downsample, process_segmented, segment
-from shapes import CLASSES, InputError
+from shapes import InputError
 from shapes.dataset import load_split
+from shapes.kinds import OPEN_SET_CLASSES
 
 
 class SceneCache:
@@ -107,14 +108,15 @@ def calibrate(classifier: Classifier, size: int) -> dict:
 
 def score_splits(classifier: Classifier, paths: list[Path], size: int) -> dict:
     """Synthetic test splits (files, or the recipe's own test split when none is given)."""
+    known = tuple(classifier.record["classes"])
     if paths:
         loaded = []
         for path in paths:
             if path.suffix != ".npz":
                 raise InputError(f"test={path}: expected a split file DIR/SPLIT.npz")
             voxels, labels, classes = load_split(path.parent, path.stem)
-            if tuple(classes) != CLASSES:
-                raise InputError(f"{path}: classes {classes} differ from {CLASSES}")
+            if tuple(classes) != known:
+                raise InputError(f"{path}: classes {classes} differ from the classifier's {known}")
             loaded.append((voxels, labels))
         voxels = np.concatenate([v for v, _ in loaded])
         labels = np.concatenate([lab for _, lab in loaded])
@@ -123,9 +125,9 @@ def score_splits(classifier: Classifier, paths: list[Path], size: int) -> dict:
         split = recipe_split(classifier.record, "test", size)
         voxels, labels, sources = split.voxels, split.labels, ["generated: the recipe's test"]
     probabilities = classifier.grids(voxels)
-    true = [CLASSES[i] for i in labels]
-    predicted = [CLASSES[i] for i in probabilities.argmax(axis=1)]
-    return summary(true, predicted, probabilities) | {"sources": sources}
+    true = [known[i] for i in labels]
+    predicted = [known[i] for i in probabilities.argmax(axis=1)]
+    return summary(true, predicted, probabilities, known) | {"sources": sources}
 
 
 def classify_objects(objects: list[LabelledObject], classifier, cache: SceneCache,
@@ -149,11 +151,16 @@ def classify_objects(objects: list[LabelledObject], classifier, cache: SceneCach
             continue
         rows.append({"cloud": str(item.cloud), "labels": item.labels_text, "true": item.kind,
                      "pred": decision.label, "confidence": decision.confidence,
-                     **dict(zip(CLASSES, map(float, decision.probabilities), strict=True)),
+                     **probability_columns(decision.probabilities),
                      "iterations": decision.iterations, "recovery": decision.recovery,
                      "rejected": decision.rejected, "score": decision.score,
                      "n_points": len(index), "up": up_from, "note": item.note})
     return rows, problems
+
+
+def probability_columns(probabilities) -> dict:
+    """{class: probability}: the four classes, and `other` from a model trained with negatives."""
+    return dict(zip(OPEN_SET_CLASSES, map(float, probabilities), strict=False))
 
 
 @dataclass

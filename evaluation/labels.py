@@ -11,8 +11,8 @@ from pathlib import Path
 import numpy as np
 
 from shapes import CLASSES, InputError
+from shapes.kinds import OTHER
 
-OTHER = "other"
 LABELS = (*CLASSES, OTHER)
 
 

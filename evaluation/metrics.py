@@ -111,14 +111,16 @@ def fit_temperature(logits: np.ndarray, labels: np.ndarray) -> float:
     return float(np.exp(minimize_scalar(nll, bounds=(-3, 3), method="bounded").x))
 
 
-def summary(true: list[str], predicted: list[str], probabilities: np.ndarray) -> dict:
-    """accuracy, n, per-class figures, confusion and calibration of four-class predictions
-    (`unknown` counts as wrong)."""
-    labels = np.array([CLASSES.index(t) for t in true])
-    matrix = confusion(true, predicted)
+def summary(true: list[str], predicted: list[str], probabilities: np.ndarray,
+            classes=CLASSES) -> dict:
+    """accuracy, n, per-class figures, confusion and calibration of predictions among `classes`
+    (the four, or with `other` for a model trained with negatives; `unknown` counts as wrong)."""
+    labels = np.array([classes.index(t) for t in true])
+    matrix = confusion(true, predicted, classes)
     right = np.array(true) == np.array(predicted)
     return {"accuracy": float(right.mean()) if len(right) else float("nan"), "n": len(true),
-            "per_class": per_class(matrix), "confusion": matrix.tolist(),
+            "classes": list(classes), "per_class": per_class(matrix, classes),
+            "confusion": matrix.tolist(),
             "calibration": calibration(probabilities, labels) if len(true) else None}
 
 

@@ -14,6 +14,7 @@ import numpy as np
 from model.figures import confusion_figure, pyplot, save_figure
 from shapes import CLASSES
 from shapes.atomic import atomic_path, write_json
+from shapes.kinds import OTHER
 
 
 def write_text(path, text: str) -> None:
@@ -91,27 +92,33 @@ def plot_objects(path, objects: list[tuple[str, np.ndarray]]) -> None:
 
 def write_report(run: Path, config, metrics: dict, object_rows, scene_object_rows, scene_rows,
                  problems, wrong_pictures) -> None:
-    columns = ["cloud", "labels", "true", "pred", "confidence", *CLASSES, "iterations",
+    with_other = any(OTHER in row for row in object_rows)
+    classes = [*CLASSES, *([OTHER] if with_other else [])]
+    columns = ["cloud", "labels", "true", "pred", "confidence", *classes, "iterations",
                "recovery", "rejected", "score", "n_points", "up", "note"]
     write_csv(run / "objects.csv", object_rows, columns)
     write_csv(run / "scenes.csv", scene_rows,
-                     ["scene", "objects", "clusters", "matched", "over", "under", "seconds"])
+              ["scene", "objects", "clusters", "matched", "over", "under", "seconds"])
     write_csv(run / "scene_objects.csv", scene_object_rows,
-                     ["scene", "true", "n_points", "found", "iou", "pred", "confidence"])
-    confusion_rows = [{"set": name, "true": CLASSES[i], **dict(zip(CLASSES, row, strict=True))}
-                      for name in ("test", "objects") if name in metrics
-                      for i, row in enumerate(metrics[name]["confusion"])]
-    write_csv(run / "confusion.csv", confusion_rows, ["set", "true", *CLASSES])
-    sections = {name: confusion_markdown(metrics[name]["confusion"])
-                for name in ("test", "objects") if name in metrics}
+              ["scene", "true", "n_points", "found", "iou", "pred", "confidence"])
+    blocks = {name: metrics[name] for name in ("test", "objects") if name in metrics}
+    confusion_rows = [{"set": name, "true": block["classes"][i],
+                       **dict(zip(block["classes"], row, strict=True))}
+                      for name, block in blocks.items()
+                      for i, row in enumerate(block["confusion"])]
+    write_csv(run / "confusion.csv", confusion_rows,
+              ["set", "true", *max((b["classes"] for b in blocks.values()), key=len,
+                                   default=CLASSES)])
+    sections = {name: confusion_markdown(block["confusion"], block["classes"])
+                for name, block in blocks.items()}
     write_text(run / "confusion.md", "".join(f"## {name}\n\n{table}\n"
-                                                    for name, table in sections.items()))
+                                            for name, table in sections.items()))
     confidences = markdown_table(
-        ["object", "true", *CLASSES, "decision"],
-        [[f"{Path(r['cloud']).stem} {r['labels']}", r["true"], *(r[c] for c in CLASSES),
+        ["object", "true", *classes, "decision"],
+        [[f"{Path(r['cloud']).stem} {r['labels']}", r["true"], *(r[c] for c in classes),
           r["pred"]] for r in object_rows])
     write_text(run / "confidences.md", "# Confidences (as the thesis' Table 4.1)\n\n"
-                      + confidences)
+               + confidences)
     curves = {}
     lines = [f"# Evaluation of `{config.checkpoint}`\n"]
     if "calibration" in metrics:
@@ -123,7 +130,7 @@ def write_report(run: Path, config, metrics: dict, object_rows, scene_object_row
         if name not in metrics:
             continue
         block = metrics[name]
-        plot_confusion(run / f"confusion_{name}.png", block["confusion"], name)
+        plot_confusion(run / f"confusion_{name}.png", block["confusion"], name, block["classes"])
         curves[name] = block["calibration"]
         lines += [f"## {title}\n", f"Accuracy **{block['accuracy']:.3f}** over {block['n']}.\n",
                   sections[name], per_class_markdown(block["per_class"]),

@@ -4,10 +4,11 @@ An object is first classified whole. Below the confidence threshold (the thesis:
 into parts by region growing and each part is classified; a part still below the threshold is split
 again with the curvature threshold and the neighbour count reduced by 20 %, up to the iteration
 limit (3). What stays uncertain goes to recovery: class `unknown`, gripped by its bounding box. A
-classifier with an open-set rejector (model.openset) may refuse a cloud as none of the four classes:
-a refused object or part counts as uncertain, whatever its confidence, so an object refused whole is
-split into parts, and with no part accepted it is `unknown`. Points are rotated into the frame of
-the support plane ("up" = z) before they are voxelized, as the training grids are.
+classifier with an open-set rejector (model.openset) may refuse a cloud as none of the four classes,
+and a model trained with negative shapes may call it `other`: such an object or part is refused and
+counts as uncertain, whatever its confidence, so an object refused whole is split into parts (it
+may be several objects merged), and with no part accepted it is `unknown`. Points are rotated into
+the frame of the support plane ("up" = z) before they are voxelized, as the training grids are.
 """
 
 from dataclasses import dataclass, field, replace
@@ -17,6 +18,7 @@ import numpy as np
 from pipeline import checks
 from pipeline.segmentation import estimate_normals, region_growing
 from shapes import CLASSES
+from shapes.kinds import OPEN_SET_CLASSES, OTHER
 
 UNKNOWN = "unknown"
 
@@ -54,15 +56,21 @@ class Part:
 
     @property
     def label(self) -> str:
-        return CLASSES[int(np.argmax(self.probabilities))]
+        """The top class: one of the four, or `other` from a model trained with negatives."""
+        return OPEN_SET_CLASSES[int(np.argmax(self.probabilities))]
 
     @property
     def confidence(self) -> float:
         return float(np.max(self.probabilities))
 
+    @property
+    def refused(self) -> bool:
+        """None of the four: refused by the rejector, or classified `other`."""
+        return not self.accepted or self.label == OTHER
+
     def sure(self, threshold: float) -> bool:
-        """Accepted by the rejector and at least `threshold` confident."""
-        return self.accepted and self.confidence >= threshold
+        """One of the four, at least `threshold` confident."""
+        return not self.refused and self.confidence >= threshold
 
 
 @dataclass
@@ -105,7 +113,7 @@ def classify_object(points: np.ndarray, up: np.ndarray, classifier, spec: PartSp
     the rejector accepts it, and its score."""
     local = points @ up_frame(up).T
     [whole] = assess_parts(classifier, local, [np.arange(len(points))], 1)
-    rejection = {"rejected": not whole.accepted, "score": whole.score}
+    rejection = {"rejected": whole.refused, "score": whole.score}
     if whole.sure(spec.confidence) or len(points) < 2 * spec.min_part:
         sure = whole.sure(spec.confidence)
         return ObjectClass(whole.label if sure else UNKNOWN, whole.confidence, whole.probabilities,

@@ -107,6 +107,29 @@ def test_a_rejected_object_goes_to_recovery_flagged_in_the_result():
     assert (kept["class"], kept["rejected"]) == ("cube", False) and np.isnan(kept["score"])
 
 
+class FiveClasses:
+    """A model trained with negative shapes: sure of `other` for clouds of more than `limit`
+    points, sure of "cube" for the others."""
+
+    def __init__(self, limit):
+        self.limit = limit
+
+    def __call__(self, clouds):
+        probabilities = np.array([[0.05, 0.02, 0.02, 0.01, 0.9] if len(c) > self.limit else
+                                  [0.9, 0.04, 0.03, 0.02, 0.01] for c in clouds])
+        return Assessment(probabilities, np.ones(len(clouds), bool), np.full(len(clouds), np.nan))
+
+
+def test_an_object_called_other_is_refused_and_its_parts_decide():
+    unknown = classify_object(_plates(), [0, 0, 1], FiveClasses(limit=10), PLATES,
+                              viewpoint=(0.1, -1, 1))
+    assert (unknown.label, unknown.recovery, unknown.rejected) == (UNKNOWN, True, True)
+    assert all(part.label == "other" for part in unknown.parts)
+    merged = classify_object(_plates(), [0, 0, 1], FiveClasses(limit=500), PLATES,
+                             viewpoint=(0.1, -1, 1))
+    assert (merged.label, merged.recovery, merged.rejected) == ("cube", False, True)
+
+
 @pytest.fixture(scope="module")
 def shipped():
     return Classifier("default")
