@@ -30,8 +30,9 @@ from shapes.voxelize import voxelize
 
 
 def score(classifier: Classifier, size: int, seed: int, families=None) -> dict:
-    """Accuracy and calibration of `classifier` on `size` shapes of its recipe's test split, clean
-    and under each of `families` (names; None: all) at every severity."""
+    """Accuracy and calibration of `classifier` on the four classes' shapes among `size` of its
+    recipe's test split, clean and under each of `families` (names; None: all) at every
+    severity."""
     names = list(FAMILIES) if families is None else [families] if isinstance(
         families, str) else list(families)
     if not names:
@@ -44,7 +45,9 @@ def score(classifier: Classifier, size: int, seed: int, families=None) -> dict:
     spec = DatasetSpec.from_config(classifier.record["dataset"] | {"splits": {"test": size}})
     if spec.views != (1, 1):
         raise InputError(f"the corruptions need one-view shapes; the recipe has views {spec.views}")
-    samples = [generate_sample(spec, "test", index) for index in range(size)]
+    # The four classes' shapes only: a recipe with negatives also has `other` in its test split.
+    samples = [sample for sample in (generate_sample(spec, "test", index) for index in range(size))
+               if sample.label < len(CLASSES)]
     labels = np.array([sample.label for sample in samples])
     clean = classifier.grids(np.stack([sample.voxels for sample in samples]))
     results = {"size": size, "seed": seed, "clean": _figures([clean], labels), "families": {}}
