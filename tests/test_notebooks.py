@@ -47,3 +47,4 @@ def test_dataset_notebook_tabulates_occupancy_per_class():
     for name in ("cube", "cylinder", "cone", "sphere", "all"):
         fill_percent = float(rows[name][0])
         assert 0.1 < fill_percent < 20
+    assert "negative families: torus, bowl" in text and "corruption families: rim" in text
