@@ -25,6 +25,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from shapes import CLASSES, InputError
+from shapes.errors import lookup
 from shapes.primitives import Primitive, sample_primitive
 from shapes.rendering import Sample, aim, keep_rim
 from shapes.scanner import FLOOR_ID, scan
@@ -83,11 +84,7 @@ def stream(seed: int, family: str, index: int) -> np.random.Generator:
 
 
 def get_family(name: str) -> Family:
-    try:
-        return FAMILIES[name]
-    except (KeyError, TypeError):
-        raise InputError(f"unknown corruption family {name!r} "
-                         f"(known: {', '.join(FAMILIES)})") from None
+    return lookup(FAMILIES, name, "corruption family")
 
 
 def _object_points(sample: Sample) -> np.ndarray:

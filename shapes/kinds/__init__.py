@@ -11,7 +11,7 @@ four, labelled `other` (label 4, after the four, in datasets that have it). Addi
 in `shapes.kinds.negatives` and its entry in `FAMILIES` there.
 """
 
-from shapes.errors import InputError
+from shapes.errors import lookup
 from shapes.kinds.base import Kind, ShapeKind
 from shapes.kinds.cone import Cone
 from shapes.kinds.cube import Cube
@@ -33,16 +33,9 @@ __all__ = ["CLASSES", "KINDS", "NEGATIVES", "OPEN_SET_CLASSES", "OTHER", "RECOVE
 
 def get_kind(name: str) -> Kind:
     """The primitive kind called `name`."""
-    try:
-        return KINDS[name]
-    except (KeyError, TypeError):
-        raise InputError(f"unknown class {name!r} (known: {', '.join(CLASSES)})") from None
+    return lookup(KINDS, name, "class")
 
 
 def get_negative(name: str) -> NegativeKind:
     """The negative family called `name`."""
-    try:
-        return NEGATIVES[name]
-    except (KeyError, TypeError):
-        raise InputError(f"unknown negative family {name!r} "
-                         f"(known: {', '.join(NEGATIVES)})") from None
+    return lookup(NEGATIVES, name, "negative family")
