@@ -34,6 +34,7 @@ def test_every_model_maps_grids_to_logits_and_learns(name):
     assert all(np.isfinite(norms)) and sum(n > 0 for n in norms) > len(norms) // 2
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", MODELS)
 def test_logits_are_the_last_dense_layer_of_the_features(name):
     model = build_model({"name": name}, grid=30, num_classes=5, rngs=nnx.Rngs(0))
@@ -44,6 +45,7 @@ def test_logits_are_the_last_dense_layer_of_the_features(name):
     assert np.array_equal(model(voxels), model.logits(features))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("grid", [16, 32])
 def test_models_adapt_to_the_grid_size(grid):
     for name in MODELS:

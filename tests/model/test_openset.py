@@ -117,6 +117,7 @@ def checkpoint_copy(tmp_path_factory):
     return folder
 
 
+@pytest.mark.slow
 def test_a_rejector_fitted_for_a_checkpoint_is_loaded_beside_it(checkpoint_copy, tmp_path):
     done = run_module("model.openset", f"checkpoint={checkpoint_copy}", "score=mahalanobis",
                       "target=0.1", "size=24", cwd=tmp_path)

@@ -89,6 +89,7 @@ def test_a_run_writes_metrics_checkpoints_and_tensorboard(tmp_path):
             "test/confusion", "hparams/test_accuracy"} <= tags
 
 
+@pytest.mark.slow
 def test_a_dataset_with_negative_shapes_trains_a_five_class_model(tmp_path):
     metrics = train_and_evaluate(smoke_config(tmp_path, "proportions=open_set"), tmp_path / "run")
     assert metrics["classes"] == [*CLASSES, "other"]

@@ -13,8 +13,9 @@ from shapes import CLASSES
 from tests.helpers import REPO
 
 REAL = REPO.parent / "shared" / "real"
-pytestmark = pytest.mark.skipif(not (REAL / "manifest.csv").is_file(),
-                                reason=f"the real scans are not beside the project ({REAL})")
+pytestmark = [pytest.mark.slow, pytest.mark.skipif(not (REAL / "manifest.csv").is_file(),
+                                                    reason=f"the real scans are not beside the "
+                                                           f"project ({REAL})")]
 # Boxes, stacked boxes (a box on a box), occluded objects, cans side by side.
 SCENES = [f"learn{i}.pcd" for i in (0, 6, 12, 18, 22, 26, 33, 36, 39)]
 

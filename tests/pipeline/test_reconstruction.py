@@ -36,7 +36,8 @@ def test_fits_recover_generated_primitives(kind):
     for seed in range(4):
         sample = render_shape(kind, np.random.default_rng(seed), CLEAN)
         truth = sample.primitive
-        fit = fit_primitive(kind, sample.points.astype(float))
+        points = sample.points[np.random.default_rng(seed).permutation(len(sample.points))[:1000]]
+        fit = fit_primitive(kind, points.astype(float))
         scale = truth.dims.max()
         axis = abs(fit.primitive.rotation[:, 2] @ truth.rotation[:, 2])
         errors.append((np.linalg.norm(fit.primitive.translation - truth.translation) / scale,
