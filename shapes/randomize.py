@@ -110,9 +110,10 @@ def scanner_for(spec, draws: dict[str, np.random.Generator]):
 
 def randomize(sample: Sample, spec, draws: dict[str, np.random.Generator]) -> Sample:
     """`sample` (rendered by the recipe `spec`) with the families drawn for it applied, in ORDER,
-    and voxelized again."""
+    and voxelized again when any applied."""
     if not spec.randomize.moves_points:
         return sample
+    rendered = sample
     for name in ORDER:
         draw, rng = spec.randomize.families[name], draws[name]
         # Both draws are made whether or not the family applies, so a sample's severity does
@@ -123,4 +124,6 @@ def randomize(sample: Sample, spec, draws: dict[str, np.random.Generator]) -> Sa
             level = float(np.interp(severity, SEVERITIES, family.levels))
             points, on_floor = family.at_level(sample, level, rng, spec)
             sample = replace(sample, points=points.astype(np.float32), on_floor=on_floor)
+    if sample is rendered:  # nothing applied: its grid is the one rendered
+        return sample
     return replace(sample, voxels=voxelize(sample.points, spec.voxel))
