@@ -88,18 +88,14 @@ def real_other_grids(classifier: Classifier, manifest) -> np.ndarray:
     """The `other` objects of a manifest, cut out by their labels in their scene's "up" frame and
     voxelized with the classifier's settings."""
     from evaluation.harness import SceneCache
-    from evaluation.labels import OTHER, object_points, read_manifest
-    from pipeline.classify import up_frame
+    from evaluation.labels import OTHER, read_manifest
     from pipeline.scene import PipelineSpec
     from shapes.voxelize import voxelize
 
     cache, grids = SceneCache(PipelineSpec()), []
     for item in read_manifest(manifest).objects:
         if item.kind == OTHER:
-            cloud = cache.cloud(item.cloud)
-            up, _ = cache.up(item.cloud, item.labels)
-            points = cloud.points[object_points(cloud, item.labels)] @ up_frame(up).T
-            grids.append(voxelize(points, classifier.voxel))
+            grids.append(voxelize(cache.upright(item.cloud, item.labels), classifier.voxel))
     return np.stack(grids) if grids else np.zeros((0, *(classifier.voxel.size,) * 3), np.uint8)
 
 

@@ -75,6 +75,12 @@ class SceneCache:
         except InputError:
             return self.camera_up, "camera"
 
+    def upright(self, path, labels: tuple[int, int] | None) -> np.ndarray:
+        """The object's points (labels as in a manifest) in the frame of its scene's "up"."""
+        cloud = self.cloud(path)
+        up, _ = self.up(path, labels)
+        return cloud.points[object_points(cloud, labels)] @ up_frame(up).T
+
 
 def config_paths(value) -> list[Path]:
     """A config value that is a path, a list of paths or null, as a list."""
@@ -289,9 +295,7 @@ def evaluate(config, run: Path) -> dict:
     wrong = [r for r in object_rows if r["true"] != OTHER and r["pred"] != r["true"]]
     pictures = []
     for row in wrong[:config.wrong_examples]:
-        cloud, labels = cache.cloud(Path(row["cloud"])), parse_labels(row["labels"])
-        up, _ = cache.up(Path(row["cloud"]), labels)
-        points = cloud.points[object_points(cloud, labels)] @ up_frame(up).T
+        points = cache.upright(Path(row["cloud"]), parse_labels(row["labels"]))
         pictures.append((f"{Path(row['cloud']).stem} {row['labels']}: {row['true']} -> "
                          f"{row['pred']} ({row['confidence']:.2f})", points))
     report.write_report(run, config, metrics, object_rows, scene_object_rows, scene_rows, problems,
