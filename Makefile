@@ -4,6 +4,9 @@ VENV := .venv
 PY := $(VENV)/bin/python
 # Open3D's wheel loads these at import time (libusb and the GL/X11 stack even without a screen).
 SYSTEM_PACKAGES := libusb-1.0-0 libgl1 libegl1 libx11-6 libgomp1
+# Headless rendering of grasp trials (MuJoCo on EGL or OSMesa) and the browser test of scene.html;
+# without them those pictures fall back to matplotlib and that test skips with its reason.
+OPTIONAL_PACKAGES := libegl-mesa0 libosmesa6 chromium
 
 .PHONY: setup system-packages demo test test-fast clean
 
@@ -11,21 +14,22 @@ setup: system-packages $(VENV)/.installed
 
 system-packages:
 	@command -v dpkg-query >/dev/null || { echo "note: not a Debian system; make sure Open3D's libraries ($(SYSTEM_PACKAGES)) are installed"; exit 0; }; \
-	missing=$$(for p in $(SYSTEM_PACKAGES); do \
-	  dpkg-query -W -f='$${Status}' $$p 2>/dev/null | grep -q 'install ok installed' || echo $$p; done); \
-	if [ -n "$$missing" ]; then \
-	  if [ "$$(id -u)" = 0 ]; then \
-	    echo "installing system packages for Open3D: $$missing"; \
-	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $$missing >/dev/null; \
-	  else \
-	    echo "error: Open3D needs these system packages, which are missing: $$missing" >&2; \
-	    echo "       install them as root: apt-get install $$missing" >&2; exit 1; \
-	  fi; \
+	absent() { for p in "$$@"; do \
+	  dpkg-query -W -f='$${Status}' $$p 2>/dev/null | grep -q 'install ok installed' || echo $$p; done; }; \
+	missing=$$(absent $(SYSTEM_PACKAGES)); optional=$$(absent $(OPTIONAL_PACKAGES)); \
+	if [ -n "$$missing$$optional" ] && [ "$$(id -u)" = 0 ]; then \
+	  echo "installing system packages: $$missing $$optional"; \
+	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $$missing $$optional >/dev/null; \
+	elif [ -n "$$missing" ]; then \
+	  echo "error: Open3D needs these system packages, which are missing: $$missing" >&2; \
+	  echo "       install them as root: apt-get install $$missing" >&2; exit 1; \
+	elif [ -n "$$optional" ]; then \
+	  echo "note: missing $$optional (headless rendering, browser test): install them as root to use them"; \
 	fi
 
 $(VENV)/.installed: pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --disable-pip-version-check -e '.[dev]'
+	$(PY) -m pip install --quiet --disable-pip-version-check -e '.[dev,sim]'
 	@touch $@
 
 demo: setup

@@ -9,7 +9,8 @@ the centre of mass as the faces allow: an object of
 several parts is held through the centre of the whole, not of the part fitted. A pair scores by
 how antipodal it is (the angle between the grasp line and each contact normal against the
 friction cone, as in Nguyen 1988 and Dex-Net), whether it fits the gripper's opening, and how far
-the grasp line passes from the centre of mass.
+the grasp line passes from the centre of mass. The gripper comes in from above: its approach
+direction is the one across the grasp line nearest to straight down (`approach_direction`).
 """
 
 from dataclasses import dataclass
@@ -44,6 +45,20 @@ class Grasp:
     normals: np.ndarray  # outward surface normals at the two contacts, 2 x 3
     width: float
     score: float
+    approach: np.ndarray  # unit vector the gripper moves along to reach the contacts
+
+
+def approach_direction(points: np.ndarray, up) -> np.ndarray:
+    """The unit vector across the grasp line (points[0] -> points[1]) nearest to -up: the jaws come
+    down over the object. A vertical grasp line (no such vector) is approached horizontally."""
+    line = points[1] - points[0]
+    line = line / np.linalg.norm(line)
+    down = -np.asarray(up, float) / np.linalg.norm(up)
+    across = down - (down @ line) * line
+    if np.linalg.norm(across) < 1e-6:
+        helper = np.array([1.0, 0.0, 0.0]) if abs(line[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+        across = np.cross(line, helper)
+    return across / np.linalg.norm(across)
 
 
 def candidates(primitive: Primitive, up: np.ndarray, mass_centre=None) -> list[ContactPair]:
@@ -84,7 +99,8 @@ def score(points, normals, mass_centre, gripper: Gripper) -> float:
 
 def best_grasp(primitive: Primitive, up, mass_centre, gripper: Gripper = Gripper()) -> Grasp | None:
     """The best-scoring candidate pair, or None when no pair scores above 0."""
-    scored = [Grasp(p, n, float(np.linalg.norm(p[1] - p[0])), score(p, n, mass_centre, gripper))
+    scored = [Grasp(p, n, float(np.linalg.norm(p[1] - p[0])), score(p, n, mass_centre, gripper),
+                    approach_direction(p, up))
               for p, n in candidates(primitive, up, mass_centre)]
     scored = [g for g in scored if g.score > 0]
     return max(scored, key=lambda g: g.score) if scored else None

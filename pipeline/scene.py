@@ -126,7 +126,8 @@ def process_segmented(scene: SegmentedScene, classifier,
                           "rotation": fit.primitive.rotation.tolist(),
                           "translation": fit.primitive.translation.tolist()},
             "grasp": None if grasp is None else {"points": grasp.points.tolist(),
-                                                 "width": grasp.width, "score": grasp.score},
+                                                 "width": grasp.width, "score": grasp.score,
+                                                 "approach": grasp.approach.tolist()},
         })
     timings = scene.timings | times
     result = {"source": down.source, "n_points": scene.n_points, "n_downsampled": len(down),

@@ -67,3 +67,9 @@ def test_the_grasp_of_a_part_passes_through_the_whole_objects_centre_of_mass():
     assert grasp.score == 1.0
     beyond = best_grasp(box, UP, np.array([0.5, 0.0, 0.05]))  # outside: held at the box's end
     assert np.allclose(beyond.points[:, 0], 0.1)
+
+
+def test_the_gripper_comes_down_across_a_level_grasp_line():
+    grasp = best_grasp(_box([0.2, 0.06, 0.1], (0, 0, 0.05)), UP, np.array([0, 0, 0.05]))
+    assert np.allclose(grasp.approach, -UP)
+    assert abs(grasp.approach @ (grasp.points[1] - grasp.points[0])) < 1e-9
