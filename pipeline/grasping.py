@@ -26,17 +26,24 @@ MAX_TILT_DEG = 30.0
 
 @dataclass(frozen=True)
 class Gripper:
-    """Opening range (metres) and the contact friction coefficient."""
+    """A parallel-jaw gripper: opening range, square finger pads, how far the fingers reach below
+    the palm and how thick they are (metres), and the contact friction coefficient."""
 
     min_width: float = 0.005
     max_width: float = 0.15
     friction: float = 0.5
+    pad_size: float = 0.02
+    finger_length: float = 0.1
+    finger_thickness: float = 0.01
 
     def __post_init__(self):
         checks.positive("min_width", self.min_width)
         checks.number("max_width", self.max_width)
         checks.ordered("min_width", self.min_width, "max_width", self.max_width)
         checks.positive("friction", self.friction)
+        for name in ("pad_size", "finger_length", "finger_thickness"):
+            checks.positive(name, getattr(self, name))
+        checks.ordered("pad_size", self.pad_size, "finger_length", self.finger_length)
 
 
 @dataclass(frozen=True)

@@ -30,3 +30,6 @@ gripper:              # pipeline.grasping.Gripper
   min_width: 0.005    # jaw opening range
   max_width: 0.15
   friction: 0.5       # contact friction coefficient: the friction cone's half-angle is atan(0.5)
+  pad_size: 0.02      # side of the square finger pads
+  finger_length: 0.1  # how far the fingers reach below the palm
+  finger_thickness: 0.01
