@@ -57,6 +57,8 @@ def build(meshes, gripper: Gripper, physics: Physics) -> mujoco.MjModel:
   <option timestep="{physics.timestep}" integrator="implicitfast" cone="elliptic" impratio="10"/>
   <visual><global offwidth="1280" offheight="960"/></visual>
   <asset>
+    <texture type="skybox" builtin="gradient" rgb1="0.92 0.94 0.97" rgb2="0.62 0.67 0.72"
+             width="32" height="32"/>
 {assets}
   </asset>
   <worldbody>
