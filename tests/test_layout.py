@@ -1,4 +1,5 @@
-"""The import graph: code flows one way, shapes <- model <- pipeline <- evaluation <- entry points.
+"""The import graph: code flows one way, shapes <- model <- pipeline <- evaluation (and the grasp
+simulation, graspsim) <- entry points. The pipeline runs without MuJoCo.
 
 Every import in the project's source counts, those inside functions too.
 """
@@ -9,7 +10,7 @@ import pytest
 
 from tests.helpers import REPO
 
-LAYERS = {"shapes": 0, "model": 1, "pipeline": 2, "evaluation": 3, "benchmarks": 4}
+LAYERS = {"shapes": 0, "model": 1, "pipeline": 2, "evaluation": 3, "graspsim": 3, "benchmarks": 4}
 ENTRY_POINTS = {"train", "evaluate"}
 
 
@@ -36,6 +37,7 @@ def test_imports_flow_one_way(path):
             assert LAYERS[top] <= LAYERS[package], f"{path.name} ({package}) imports {name}"
         if package == "pipeline":
             assert not name.startswith("model.training"), f"{path.name} imports training code"
+            assert top != "mujoco", f"{path.name} imports MuJoCo"
 
 
 def test_entry_points_stay_thin():
