@@ -64,12 +64,15 @@ class TrialSpec:
 @dataclass(frozen=True)
 class TrialResult:
     """success, or the reason it failed (one of REASONS); the target's rise (m, its centre of
-    mass from the start to the end of the trial or of the phase that failed), the final gap
-    between the pads (m), the target's mass (kg), simulated and CPU seconds."""
+    mass from the start to the end of the trial or of the phase that failed); how far it had moved
+    when the fingers began to close (m: it was pushed on the approach, or toppled on its own, as
+    a shape posed leaning on an edge does); the final gap between the pads (m), the target's
+    mass (kg), simulated and CPU seconds."""
 
     success: bool
     reason: str | None
     object_rise: float
+    drift: float
     final_gap: float
     object_mass: float
     sim_s: float
@@ -109,7 +112,8 @@ class _Run:
         self.data.qpos[self.finger_qpos] = finger_position
         self.data.ctrl[:] = finger_position
         mujoco.mj_forward(self.model, self.data)
-        self.start_height = self.height()
+        self.start = self.centre()
+        self.drift = 0.0
 
     def move(self, start, end, seconds: float, forbidden=None) -> bool:
         """Move the palm from `start` to `end` at constant speed over `seconds`; False (stopped
@@ -139,12 +143,15 @@ class _Run:
         with_target = pairs[(pairs == self.target_geom).any(axis=1)]
         return all(np.isin(with_target, finger).any() for finger in self.finger_geoms)
 
-    def height(self) -> float:
-        return float(self.data.xipos[self.body, 2])
+    def centre(self) -> np.ndarray:
+        return self.data.xipos[self.body].copy()
+
+    def rise(self) -> float:
+        return float(self.centre()[2] - self.start[2])
 
     def result(self, reason: str | None, cpu_start: float) -> TrialResult:
         gap = mjcf.opening(self.gripper, float(self.data.qpos[self.finger_qpos[0]]))
-        return TrialResult(reason is None, reason, self.height() - self.start_height, gap,
+        return TrialResult(reason is None, reason, self.rise(), self.drift, gap,
                            float(self.model.body_subtreemass[self.body]), float(self.data.time),
                            time.process_time() - cpu_start)
 
@@ -169,6 +176,7 @@ def run_trial(objects, target: int, grasp: Grasp | None, gripper: Gripper = DEFA
         gripper, min(grasp.width + spec.margin, gripper.max_width)))
     if run.gripper_touches(None) or not run.move(start, pose, spec.approach_s):
         return done("collision")
+    run.drift = float(np.linalg.norm(run.centre() - run.start))
     run.data.ctrl[:] = mjcf.finger_travel(gripper)
     neighbours = np.setdiff1d(np.arange(run.model.ngeom), [*run.gripper_geoms, run.target_geom])
     if not run.move(pose, pose, spec.close_s, forbidden=neighbours):
@@ -177,9 +185,9 @@ def run_trial(objects, target: int, grasp: Grasp | None, gripper: Gripper = DEFA
         return done("missed")
     lifted = pose + np.array([0.0, 0.0, spec.lift])
     run.move(pose, lifted, spec.lift_s, forbidden=[])
-    if run.height() - run.start_height < spec.lift - spec.slip_tolerance:
+    if run.rise() < spec.lift - spec.slip_tolerance:
         return done("slipped")
     run.move(lifted, lifted, spec.hold_s, forbidden=[])
-    if not run.held() or run.height() - run.start_height < spec.lift - spec.slip_tolerance:
+    if not run.held() or run.rise() < spec.lift - spec.slip_tolerance:
         return done("dropped")
     return done(None)

@@ -31,7 +31,7 @@ def test_a_standing_can_grasped_across_its_axis_is_lifted_and_held():
     result = run_trial([CAN], 0, _can_grasp()).result
     assert result.success and result.reason is None
     assert result.object_rise == pytest.approx(0.15, abs=0.01)
-    assert result.final_gap == pytest.approx(0.07, abs=0.005)
+    assert result.final_gap == pytest.approx(0.07, abs=0.005) and result.drift < 0.002
     assert result.object_mass == pytest.approx(500 * np.pi * 0.035 ** 2 * 0.12, rel=0.01)
 
 
