@@ -58,6 +58,17 @@ def match(found: list[np.ndarray], truth: list[np.ndarray], threshold: float = 0
     return Matching(found_of, best, over, under)
 
 
+def wilson_interval(successes: int, trials: int, z: float = 1.96) -> tuple[float, float]:
+    """The Wilson score interval of a success rate (95 % for z = 1.96); (nan, nan) for no trials."""
+    if trials == 0:
+        return float("nan"), float("nan")
+    rate = successes / trials
+    centre = (rate + z * z / (2 * trials)) / (1 + z * z / trials)
+    half = z * np.sqrt(rate * (1 - rate) / trials + z * z / (4 * trials * trials)) / (
+        1 + z * z / trials)
+    return float(centre - half), float(centre + half)
+
+
 def confusion(true: list[str], predicted: list[str], labels=CLASSES) -> np.ndarray:
     """Counts: rows true, columns predicted, over `labels` (other labels ignored)."""
     index = {name: i for i, name in enumerate(labels)}

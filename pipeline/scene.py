@@ -126,6 +126,7 @@ def process_segmented(scene: SegmentedScene, classifier,
                           "rotation": fit.primitive.rotation.tolist(),
                           "translation": fit.primitive.translation.tolist()},
             "grasp": None if grasp is None else {"points": grasp.points.tolist(),
+                                                 "normals": grasp.normals.tolist(),
                                                  "width": grasp.width, "score": grasp.score,
                                                  "approach": grasp.approach.tolist()},
         })

@@ -125,3 +125,12 @@ def test_object_metrics_count_rejections_of_other_and_false_ones_of_the_four():
     alone = object_metrics([_row("cube", "cube")])
     assert alone["false_rejection"] == 0 and alone["other"]["n"] == 0
     assert np.isnan(alone["other"]["rejected"])
+
+
+def test_the_wilson_interval_of_a_rate():
+    from evaluation.metrics import wilson_interval
+
+    low, high = wilson_interval(45, 50)
+    assert np.isclose(low, 0.7864, atol=1e-3) and np.isclose(high, 0.9565, atol=1e-3)
+    assert abs(wilson_interval(0, 10)[0]) < 1e-12 and wilson_interval(10, 10)[1] > 0.999
+    assert all(np.isnan(wilson_interval(0, 0)))

@@ -1,0 +1,224 @@
+"""Every grasp tried in simulation: generated tabletop scenes with ground truth (shapes.scenes),
+scanned by the virtual depth camera, run through the whole pipeline, and each object's chosen
+grasp tried in MuJoCo (graspsim), beside three baselines on the same objects: the oracle (the same
+grasp rules on the true primitive), a random antipodal pair on the object's observed points, and
+the recovery bounding-box grasp of those points.
+
+    python -m benchmarks.grasp_sim scenes=N seed=S [checkpoint=default] [trial.friction=0.5]
+
+An object the pipeline did not find (no cluster matches it at IoU >= 0.5) has no grasp proposed.
+Writes trials.csv (one row per object and method), table.md (success per method with its 95 %
+Wilson interval, per class, per pose, per failure reason; how well force closure on the true mesh
+predicts the outcome), strip.png (the final state of some of the pipeline's trials) and
+grasp_sim.json; prints the table and last `grasp_success=X oracle_success=Y random_success=Z n=K`.
+"""
+
+import sys
+import time
+from dataclasses import asdict
+from pathlib import Path
+
+import hydra
+import numpy as np
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig, OmegaConf
+
+from evaluation.metrics import match, wilson_interval
+from evaluation.report import markdown_table, write_csv, write_text
+from graspsim.closure import centre_of_mass, check_grasp
+from graspsim.picture import picture
+from graspsim.proposals import oracle_grasp, random_antipodal, recovery_grasp
+from graspsim.trial import REASONS, TrialSpec, run_trial
+from model.figures import pyplot, save_figure
+from model.inference import Classifier
+from pipeline.grasping import Grasp
+from pipeline.io import Cloud
+from pipeline.scene import PipelineSpec, downsample, process_segmented, segment
+from shapes import CLASSES, InputError
+from shapes.atomic import write_json
+from shapes.scenes import Scene, SceneSpec, make_scene
+
+METHODS = ("pipeline", "oracle", "random", "recovery")
+
+
+def scene_trials(scene: Scene, number: int, classifier, spec: PipelineSpec,
+                 trial: TrialSpec, rng: np.random.Generator) -> tuple[list[dict], list]:
+    """One row per (object, method) of a scanned scene, and the pipeline's trials (for pictures)."""
+    cloud = downsample(Cloud(scene.points, {"object_id": scene.object_id}, scene.cameras[0],
+                             f"scene{number}"), spec)
+    result, arrays = process_segmented(segment(cloud, spec, downsampled=True), classifier, spec)
+    ids = cloud.fields["object_id"]
+    truth = [np.flatnonzero(ids == k) for k in range(1, len(scene.primitives) + 1)]
+    found = [np.flatnonzero(arrays["object_of"] == item["id"]) for item in result["objects"]]
+    matched = match(found, truth).found_of
+    rows, shown = [], []
+    for index, primitive in enumerate(scene.primitives):
+        observed = cloud.points[truth[index]]
+        item = result["objects"][matched[index]] if matched[index] >= 0 else None
+        proposals = {
+            "pipeline": _result_grasp(item["grasp"]) if item and item["grasp"] else None,
+            "oracle": oracle_grasp(primitive, centre_of_mass(primitive.mesh()), spec.gripper),
+            "random": random_antipodal(observed, cloud.viewpoint, rng, spec.gripper),
+            "recovery": recovery_grasp(observed, spec.gripper) if len(observed) >= 4 else None}
+        for method, grasp in proposals.items():
+            done = run_trial(scene.primitives, index, grasp, spec.gripper, trial)
+            closure = None if grasp is None else check_grasp(grasp, primitive, trial.friction)
+            rows.append({
+                "scene": number, "object": index, "kind": primitive.kind,
+                "pose": scene.poses[index] if hasattr(scene, "poses") else "",
+                "size": round(float(primitive.dims.max()), 4), "observed": len(observed),
+                "found": item is not None, "predicted": item["class"] if item else "",
+                "method": method, "success": done.result.success,
+                "reason": done.result.reason or "", "rise": round(done.result.object_rise, 4),
+                "drift": round(done.result.drift, 4),
+                "width": "" if grasp is None else round(grasp.width, 4),
+                "force_closure": "" if closure is None else closure.force_closure,
+                "com_distance": "" if closure is None else round(closure.com_distance, 4),
+                "cpu_s": round(done.result.cpu_s, 3)})
+            if method == "pipeline" and grasp is not None:
+                shown.append(done)
+    return rows, shown
+
+
+def _result_grasp(grasp: dict) -> Grasp:
+    """A result.json grasp as a pipeline.grasping.Grasp."""
+    return Grasp(np.array(grasp["points"]), np.array(grasp["normals"]), grasp["width"],
+                 grasp["score"], np.array(grasp["approach"]))
+
+
+def rates(rows: list[dict], by: str | None = None) -> dict:
+    """Success rate with its 95 % Wilson interval per method (and per value of column `by`)."""
+    out = {}
+    for method in METHODS:
+        mine = [r for r in rows if r["method"] == method]
+        groups = {None: mine} if by is None else {
+            value: [r for r in mine if r[by] == value] for value in sorted({r[by] for r in mine})}
+        for value, group in groups.items():
+            wins = sum(r["success"] for r in group)
+            low, high = wilson_interval(wins, len(group))
+            key = method if by is None else (method, value)
+            out[key] = {"n": len(group), "success": wins / len(group) if group else float("nan"),
+                        "low": low, "high": high}
+    return out
+
+
+def closure_agreement(rows: list[dict]) -> dict:
+    """How well force closure on the true mesh predicts the simulated outcome, over the trials
+    that had a grasp: P(success | closure), P(success | no closure) and the agreement."""
+    tried = [r for r in rows if r["force_closure"] != ""]
+    closed = [r["success"] for r in tried if r["force_closure"]]
+    open_ = [r["success"] for r in tried if not r["force_closure"]]
+    agree = sum(r["success"] == r["force_closure"] for r in tried)
+    return {"n": len(tried), "closure": len(closed),
+            "success_if_closure": float(np.mean(closed)) if closed else float("nan"),
+            "success_if_not": float(np.mean(open_)) if open_ else float("nan"),
+            "agreement": agree / len(tried) if tried else float("nan")}
+
+
+def tables(rows: list[dict]) -> str:
+    """The markdown tables of the run."""
+    overall = rates(rows)
+    parts = ["Success per method (95 % Wilson interval):", markdown_table(
+        ["method", "trials", "success", "95 % interval"],
+        [[m, f["n"], f"{f['success']:.3f}", f"{f['low']:.3f}-{f['high']:.3f}"]
+         for m, f in overall.items()])]
+    for column, values in (("kind", CLASSES), ("pose", sorted({r["pose"] for r in rows}))):
+        if values == [""]:
+            continue
+        grouped = rates(rows, column)
+        parts += [f"Success per {column}:", markdown_table(
+            [column, *METHODS], [[v, *(_cell(grouped.get((m, v))) for m in METHODS)]
+                                 for v in values])]
+    reasons = [[reason, *(sum(r["reason"] == reason for r in rows if r["method"] == m)
+                          for m in METHODS)] for reason in REASONS]
+    parts += ["Failures per reason (trials):", markdown_table(["reason", *METHODS], reasons)]
+    agreement = closure_agreement(rows)
+    parts += ["Force closure on the true mesh as a predictor of the simulated outcome "
+              f"({agreement['n']} trials with a grasp, {agreement['closure']} closure): "
+              f"success {agreement['success_if_closure']:.3f} when closure, "
+              f"{agreement['success_if_not']:.3f} when not; agreement "
+              f"{agreement['agreement']:.3f}."]
+    return "\n\n".join(parts)
+
+
+def _cell(figures: dict | None) -> str:
+    if not figures or not figures["n"]:
+        return "-"
+    return f"{figures['success']:.2f} ({figures['n']})"
+
+
+def summary_line(rows: list[dict]) -> str:
+    overall = rates(rows)
+    return (f"grasp_success={overall['pipeline']['success']:.4f} "
+            f"oracle_success={overall['oracle']['success']:.4f} "
+            f"random_success={overall['random']['success']:.4f} "
+            f"n={overall['pipeline']['n']}")
+
+
+def write_strip(path: Path, trials: list, columns: int = 4) -> None:
+    """The final states of `trials`, in rows of `columns` pictures with their outcome."""
+    plt = pyplot()
+    count = len(trials)
+    lines = -(-count // columns)
+    figure, axes = plt.subplots(lines, columns, figsize=(3.2 * columns, 2.6 * lines),
+                                squeeze=False)
+    for axis in axes.ravel():
+        axis.axis("off")
+    for axis, trial in zip(axes.ravel(), trials, strict=False):
+        axis.imshow(picture(trial, 320, 240))
+        axis.set_title(trial.result.reason or "held", fontsize=9)
+    save_figure(figure, path, dpi=100)
+
+
+def run_benchmark(config: DictConfig) -> tuple[list[dict], list]:
+    spec = PipelineSpec.from_config(config)
+    trial = _spec(TrialSpec, config.trial, "trial")
+    tabletop = _spec(SceneSpec, config.tabletop, "tabletop")
+    if config.scenes < 1:
+        raise InputError(f"scenes must be >= 1, got {config.scenes}")
+    classifier = Classifier(config.checkpoint, rejector=config.rejector)
+    rows, shown = [], []
+    for number in range(config.scenes):
+        scene = make_scene(np.random.default_rng([config.seed, number]), tabletop)
+        mine, trials = scene_trials(scene, number, classifier, spec, trial,
+                                    np.random.default_rng([config.seed, number, 1]))
+        rows += mine
+        shown += trials[: max(0, config.pictures - len(shown))]
+    return rows, shown
+
+
+def _spec(kind, values, group: str):
+    try:
+        return kind(**OmegaConf.to_container(values))
+    except TypeError as error:
+        raise InputError(f"{group}: {error}") from None
+
+
+@hydra.main(version_base="1.3", config_path="../configs", config_name="grasp_sim")
+def main(config: DictConfig) -> None:
+    run = Path(HydraConfig.get().runtime.output_dir)
+    started = time.perf_counter()
+    try:
+        rows, shown = run_benchmark(config)
+    except InputError as error:
+        sys.exit(f"error: {error}")
+    table = tables(rows)
+    run.mkdir(parents=True, exist_ok=True)
+    write_csv(run / "trials.csv", rows)
+    if shown:
+        write_strip(run / "strip.png", shown)
+    wall = round(time.perf_counter() - started, 1)
+    write_json(run / "grasp_sim.json", {
+        "checkpoint": str(config.checkpoint), "scenes": config.scenes, "seed": config.seed,
+        "wall_s": wall, "trial": asdict(_spec(TrialSpec, config.trial, "trial")),
+        "success": {m: f for m, f in rates(rows).items()},
+        "closure": closure_agreement(rows)})
+    write_text(run / "table.md", f"{config.scenes} scenes, seed {config.seed}, "
+               f"checkpoint={config.checkpoint} ({wall} s)\n\n{table}\n\n{summary_line(rows)}\n")
+    print(table)
+    print(f"results: {run} ({wall} s)")
+    print(summary_line(rows))
+
+
+if __name__ == "__main__":
+    main()

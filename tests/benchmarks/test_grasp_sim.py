@@ -1,0 +1,81 @@
+"""The grasp benchmark: its baselines on hand-made clouds, its tables on hand-made trials, and
+one tiny run end to end."""
+
+import numpy as np
+import pytest
+
+from tests.helpers import run_module
+
+pytest.importorskip("mujoco", reason="the grasp benchmark needs the sim extra (mujoco)")
+
+from benchmarks.grasp_sim import closure_agreement, rates, summary_line
+from graspsim.proposals import random_antipodal, recovery_grasp
+from pipeline.grasping import Gripper
+
+
+def _sphere_points(radius=0.03, count=2000, seed=0):
+    points = np.random.default_rng(seed).normal(size=(count, 3))
+    return radius * points / np.linalg.norm(points, axis=1, keepdims=True) + [0, 0, radius]
+
+
+def test_a_random_antipodal_pair_on_a_sphere_is_in_range_and_antipodal():
+    grasp = random_antipodal(_sphere_points(), (0.0, 0.0, 2.0), np.random.default_rng(1),
+                             Gripper())
+    assert Gripper().min_width <= grasp.width <= Gripper().max_width
+    direction = (grasp.points[1] - grasp.points[0]) / grasp.width
+    cone = np.cos(np.arctan(Gripper().friction))
+    assert -(grasp.normals[0] @ direction) >= cone and grasp.normals[1] @ direction >= cone
+
+
+def test_no_pair_fits_an_opening_smaller_than_every_distance():
+    two = np.array([[0.0, 0, 0], [0.3, 0, 0], [0.6, 0, 0]])
+    assert random_antipodal(two, (0, 0, 1), np.random.default_rng(0), Gripper()) is None
+
+
+def test_the_recovery_grasp_grips_the_points_box_across_a_level_side():
+    grasp = recovery_grasp(_sphere_points(0.03) * [1, 2, 1], Gripper())
+    assert min(abs(grasp.width - 0.06), abs(grasp.width - 0.12)) < 0.005
+    assert abs(grasp.points[1, 2] - grasp.points[0, 2]) < 0.005
+
+
+def _row(method, success, closure, kind="cube"):
+    return {"method": method, "success": success, "force_closure": closure, "kind": kind,
+            "pose": "standing", "reason": "" if success else "slipped"}
+
+
+def test_rates_give_each_method_its_success_and_interval():
+    rows = [_row("pipeline", s, s) for s in (True, True, True, False)]
+    rows += [_row(m, True, True) for m in ("oracle", "random", "recovery")]
+    figures = rates(rows)
+    assert figures["pipeline"]["success"] == 0.75 and figures["pipeline"]["n"] == 4
+    assert figures["pipeline"]["low"] < 0.75 < figures["pipeline"]["high"]
+    assert summary_line(rows) == ("grasp_success=0.7500 oracle_success=1.0000 "
+                                  "random_success=1.0000 n=4")
+
+
+def test_closure_agreement_counts_predictions_against_outcomes():
+    rows = [_row("pipeline", True, True), _row("pipeline", False, True),
+            _row("pipeline", False, False), {**_row("pipeline", False, ""), "reason": "no_grasp"}]
+    agreement = closure_agreement(rows)
+    assert agreement["n"] == 3 and agreement["closure"] == 2
+    assert agreement["success_if_closure"] == 0.5 and agreement["success_if_not"] == 0.0
+    assert np.isclose(agreement["agreement"], 2 / 3)
+
+
+@pytest.mark.slow
+def test_one_scene_end_to_end(tmp_path):
+    done = run_module("benchmarks.grasp_sim", "scenes=1", "seed=3", "pictures=2",
+                      f"hydra.run.dir={tmp_path}", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    last = done.stdout.strip().splitlines()[-1]
+    assert last.startswith("grasp_success=") and " n=" in last
+    assert {"trials.csv", "table.md", "grasp_sim.json"} <= {p.name for p in tmp_path.iterdir()}
+    lines = (tmp_path / "trials.csv").read_text().splitlines()
+    assert len(lines) - 1 == 4 * int(last.rsplit("n=", 1)[1])  # four methods per object
+
+
+def test_a_bad_trial_value_is_one_line(tmp_path):
+    done = run_module("benchmarks.grasp_sim", "scenes=1", "+trial.friction=-1",
+                      f"hydra.run.dir={tmp_path}", cwd=tmp_path)
+    assert done.returncode == 1
+    assert done.stderr.strip().splitlines() == ["error: trial.friction must be > 0, got -1"]
