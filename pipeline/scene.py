@@ -5,7 +5,7 @@ The stages are exposed so that callers (the evaluation) reuse what they have alr
 object of a segmented scene (an object the classifier's rejector refused whole is `rejected` in its
 result, with its open-set `score`: null without a rejector); `process_scene` chains them. Each
 returns the scene's result (what `result.json` holds) and the arrays the figures are drawn from;
-`write_outputs` writes result.json, PLY files and a PNG preview.
+`write_outputs` writes result.json, PLY files and the pictures (a PNG preview, an HTML 3D view).
 """
 
 import time
@@ -14,11 +14,12 @@ from dataclasses import asdict, dataclass, field, fields
 import numpy as np
 
 from pipeline import checks
-from pipeline.classify import UNKNOWN, PartSpec, classify_object, up_frame
+from pipeline.classify import UNKNOWN, PartSpec, classify_object
 from pipeline.grasping import Gripper, best_grasp
 from pipeline.io import Cloud, voxel_downsample, write_ply
 from pipeline.reconstruction import fit_primitive
 from pipeline.segmentation import SceneSegments, SceneSpec, segment_scene
+from pipeline.viewer import palette, write_preview, write_scene_html
 from shapes import InputError
 from shapes.atomic import atomic_path, write_json
 from shapes.kinds import RECOVERY_KIND
@@ -140,19 +141,20 @@ def process_segmented(scene: SegmentedScene, classifier,
 
 def write_outputs(folder, result: dict, arrays: dict) -> None:
     """result.json, segments.ply (objects coloured, background grey), primitives.ply (the fitted
-    shapes as meshes, coloured alike), grasps.ply, preview.png."""
+    shapes as meshes, coloured alike), grasps.ply, preview.png and scene.html (pipeline.viewer)."""
     folder.mkdir(parents=True, exist_ok=True)
     points, object_of = arrays["points"], arrays["object_of"]
-    palette = _palette(len(result["objects"]))
-    colours = np.full((len(points), 3), 0.8)
-    colours[object_of >= 0] = palette[object_of[object_of >= 0]]
-    write_ply(folder / "segments.ply", points, colours)
+    colours = palette(len(result["objects"]))
+    point_colours = np.full((len(points), 3), 0.8)
+    point_colours[object_of >= 0] = colours[object_of[object_of >= 0]]
+    write_ply(folder / "segments.ply", points, point_colours)
     if arrays["primitives"]:
-        _write_meshes(folder / "primitives.ply", arrays["primitives"], palette)
+        _write_meshes(folder / "primitives.ply", arrays["primitives"], colours)
     grasps = [o["grasp"]["points"] for o in result["objects"] if o["grasp"]]
     if grasps:
         write_ply(folder / "grasps.ply", np.concatenate(grasps))
-    _preview(folder / "preview.png", result, points, object_of, palette)
+    write_preview(folder / "preview.png", result, arrays)
+    write_scene_html(folder / "scene.html", result, arrays)
     write_json(folder / "result.json", result)
 
 
@@ -169,31 +171,3 @@ def _write_meshes(path, primitives, palette) -> None:
     with atomic_path(path) as tmp:
         if not o3d.io.write_triangle_mesh(str(tmp), mesh):
             raise OSError(f"could not write {path}")
-
-
-def _palette(count: int) -> np.ndarray:
-    import matplotlib
-
-    return np.array([matplotlib.colormaps["tab10"](i % 10)[:3] for i in range(max(count, 1))])
-
-
-def _preview(path, result, points, object_of, palette) -> None:
-    """The scene seen from above its support plane, objects coloured, grasps as lines."""
-    from model.figures import pyplot, save_figure
-
-    plt = pyplot()
-    rotation = up_frame(np.array(result["up"]))
-    flat = points @ rotation.T
-    figure, axes = plt.subplots(figsize=(7, 7))
-    axes.scatter(flat[object_of < 0, 0], flat[object_of < 0, 1], s=0.2, c="0.8")
-    for item in result["objects"]:
-        mine = flat[object_of == item["id"]]
-        axes.scatter(mine[:, 0], mine[:, 1], s=0.5, color=palette[item["id"]])
-        axes.annotate(f"{item['id']}: {item['class']} {item['confidence']:.2f}",
-                      mine[:, :2].mean(axis=0), fontsize=8)
-        if item["grasp"]:
-            ends = np.array(item["grasp"]["points"]) @ rotation.T
-            axes.plot(ends[:, 0], ends[:, 1], "k-o", markersize=3)
-    axes.set_aspect("equal")
-    axes.set_title(f"{result['source']}: {len(result['objects'])} objects")
-    save_figure(figure, path, dpi=100)

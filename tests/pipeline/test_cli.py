@@ -44,7 +44,7 @@ def test_a_folder_of_scenes_gives_a_result_per_scene(tmp_path):
         named = {"cube": "size", "cylinder": "length", "cone": "half_angle_deg", "sphere": "radius"}
         assert named[item["primitive"]["kind"]] in item["primitive"]
     assert {"up", "background", "timings_s"} <= set(good)
-    for name in ("segments.ply", "primitives.ply", "grasps.ply", "preview.png"):
+    for name in ("segments.ply", "primitives.ply", "grasps.ply", "preview.png", "scene.html"):
         assert (run / "table_ply" / name).stat().st_size > 0
     for name, reason in (("broken", "no points could be read"), ("table_xyz", "NaN or infinite"),
                          ("scene_pcd", "no points could be read")):
