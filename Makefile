@@ -32,9 +32,16 @@ $(VENV)/.installed: pyproject.toml
 	$(PY) -m pip install --quiet --disable-pip-version-check -e '.[dev,sim]'
 	@touch $@
 
+# The demo ends with the whole chain on a generated scene, scan to grasp, with the net just trained.
+DEMO_RUN := outputs/demo-pipeline
+
 demo: setup
 	$(PY) -m shapes.generate out=data/thesis
 	$(PY) train.py data.dir=data/thesis train.epochs=8 hydra.run.dir=outputs/demo
+	$(PY) -m shapes.scenes out=data/demo-scene seed=0
+	$(PY) -m pipeline input=data/demo-scene/scene.pcd checkpoint=outputs/demo hydra.run.dir=$(DEMO_RUN)
+	@echo "the demo scene in 3D (points, objects, fitted shapes, grasps): open" \
+	  "file://$(abspath $(DEMO_RUN))/scene/scene.html in a browser"
 
 test: setup
 	$(PY) -m ruff check .

@@ -4,10 +4,10 @@
                       [lengths=kinect|laser]
 
 PATH is a cloud file, a folder (each cloud file one scene) or a list `[a.pcd,b.pcd]`; with
-`merge=true` a list is several views of one scene. Each scene's result.json, PLY files and PNG
-preview go to RUN/SCENE/. A bad scene gets its reason in its result.json; the run goes on, and
-ends with a summary line ("3 scenes: 2 done, 1 failed"); it exits 1 when no scene was done. A
-wrong config value stops the run before its first scene.
+`merge=true` a list is several views of one scene. Each scene's result.json, PLY files, PNG
+preview and scene.html (its 3D view) go to RUN/SCENE/. A bad scene gets its reason in its
+result.json; the run goes on, and ends with a summary line ("3 scenes: 2 done, 1 failed"); it
+exits 1 when no scene was done. A wrong config value stops the run before its first scene.
 
 SCENE is the file's stem (merged views: the stems joined by `+`), with every character but
 letters, digits and `._+-` replaced by `_`, leading dots dropped (never `.`, `..` or hidden) and
