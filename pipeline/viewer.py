@@ -65,10 +65,7 @@ def scene_figure(result: dict, arrays: dict):
                             "background<extra></extra>")]
     for item, primitive in zip(result["objects"], arrays["primitives"], strict=True):
         label, colour, group = object_label(item), colours[item["id"]], f"object {item['id']}"
-        grasp = item["grasp"]
-        about = (f"{item['n_points']} points<br>" + (
-            f"grasp: width {100 * grasp['width']:.1f} cm, score {grasp['score']:.2f}" if grasp
-            else "no grasp" + (f": {item['reason']}" if item.get("reason") else "")))
+        about = f"{item['n_points']} points<br>{_grasp_line(item)}"
         traces.append(_points_trace(points[object_of == item["id"]], label, colour, 2,
                                     f"<b>{label}</b><br>{about}<extra></extra>", group))
         fitted = item["primitive"]
@@ -76,8 +73,8 @@ def scene_figure(result: dict, arrays: dict):
         traces.append(_mesh_trace(vertices, triangles, colour, 0.5, group,
                                   f"<b>{label}</b><br>fitted {fitted['kind']}, residual "
                                   f"{1000 * fitted['residual']:.1f} mm<extra></extra>"))
-        if grasp:
-            traces.append(_mesh_trace(*gripper_mesh(grasp, gripper), GRIPPER, 0.8, group,
+        if item["grasp"]:
+            traces.append(_mesh_trace(*gripper_mesh(item["grasp"], gripper), GRIPPER, 0.8, group,
                                       f"<b>grasp of {group}</b><br>{about}<extra></extra>"))
     figure = go.Figure(traces)
     figure.update_layout(
@@ -85,6 +82,14 @@ def scene_figure(result: dict, arrays: dict):
         margin={"l": 0, "r": 0, "t": 40, "b": 0}, legend={"itemsizing": "constant"},
         scene={"aspectmode": "data", "camera": _camera(points, np.array(result["up"]))})
     return figure
+
+
+def _grasp_line(item: dict) -> str:
+    grasp = item["grasp"]
+    if grasp:
+        return f"grasp: width {100 * grasp['width']:.1f} cm, score {grasp['score']:.2f}"
+    # The scan checks give the reason an object has no grasp, where they were run.
+    return "no grasp" + (f": {item['reason']}" if item.get("reason") else "")
 
 
 def gripper_mesh(grasp: dict, gripper: Gripper) -> tuple[np.ndarray, np.ndarray]:

@@ -40,6 +40,7 @@ def _boxes_scene(centres, background=500, size=0.04):
              "width": size, "score": 0.9, "approach": [0.0, 0.0, -1.0]}
     objects = [_object(n, "cube", 0.97, grasp if n == 0 else None) for n in range(len(centres))]
     objects[-1] = _object(len(centres) - 1, "unknown", 0.41, rejected=True, recovery=True)
+    objects[-1]["reason"] = "wider than the opening"
     result = {"source": "boxes", "up": [0.0, 0.0, 1.0], "objects": objects,
               "spec": {"gripper": asdict(Gripper())}}
     arrays = {"points": np.concatenate([table, *clouds]),
@@ -60,7 +61,7 @@ def test_the_figure_has_a_trace_per_points_primitive_and_gripper_with_their_hove
     assert "fitted cube, residual 2.0 mm" in cube_mesh.hovertemplate
     assert "grasp of object 0" in gripper.hovertemplate
     assert unknown.name == "1: unknown 0.41 rejected (score 0.12), box fitted"
-    assert "no grasp" in unknown.hovertemplate
+    assert "no grasp: wider than the opening" in unknown.hovertemplate
     assert "fitted cube" in unknown_mesh.hovertemplate and unknown_mesh.color == "rgb(255,127,14)"
     assert cube.marker.color == cube_mesh.color == "rgb(31,119,180)"  # tab10's first colour
     assert 0 < cube_mesh.opacity < 1 and len(cube_mesh.i) == len(arrays["primitives"][0].mesh()[1])
