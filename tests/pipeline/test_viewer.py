@@ -11,7 +11,14 @@ import pytest
 
 from model.figures import pyplot
 from pipeline.grasping import Gripper
-from pipeline.viewer import MAX_TRACE_POINTS, gripper_mesh, palette, preview_figure, scene_figure
+from pipeline.viewer import (
+    MAX_TRACE_POINTS,
+    gripper_mesh,
+    object_label,
+    palette,
+    preview_figure,
+    scene_figure,
+)
 from shapes.primitives import Primitive
 
 CHROMIUM = Path("/usr/bin/chromium")
@@ -132,10 +139,11 @@ def test_labels_at_the_objects_centres_would_overlap():
 
 
 def _scene_colours(png: Path, legend_left: float) -> np.ndarray:
-    """The RGB colours (0..255) of a screenshot's pixels left of the legend: what WebGL drew."""
+    """The RGB colours (0..255, rows x columns x 3) of a screenshot left of the legend: what WebGL
+    drew."""
     from matplotlib.image import imread
 
-    return (imread(png)[:, :int(legend_left), :3] * 255).reshape(-1, 3)
+    return imread(png)[:, :int(legend_left), :3] * 255
 
 
 @pytest.mark.slow
@@ -175,10 +183,18 @@ def test_scene_html_of_a_generated_scene_loads_and_draws_in_a_headless_browser(t
         drawn = page.evaluate("() => [document.querySelectorAll('.js-plotly-plot canvas').length,"
                               " document.querySelectorAll('.js-plotly-plot svg').length]")
         page.screenshot(path=tmp_path / "page.png")
+        # Not blank: the background's grey and every object's colour are in the 3D view.
+        pixels = _scene_colours(tmp_path / "page.png", legend_left)
+        near = [np.abs(pixels - colour).max(axis=2) < 12
+                for colour in [(180, 180, 180), *(255 * palette(len(written["objects"])))]]
+        assert all(mask.sum() > 20 for mask in near), [mask.sum() for mask in near]
+        # The mouse over the first object shows its label.
+        rows, columns = np.nonzero(near[1])
+        page.mouse.move(float(columns[len(rows) // 2]), float(rows[len(rows) // 2]))
+        page.wait_for_timeout(300)
+        hover = page.evaluate("() => [...document.querySelectorAll('.hovertext')]"
+                              ".map(e => e.textContent).join(' ')")
         browser.close()
     assert problems == []
     assert traces == expected and drawn[0] >= 1 and drawn[1] >= 1
-    # Not blank: the background's grey and every object's colour are in the 3D view.
-    pixels = _scene_colours(tmp_path / "page.png", legend_left)
-    for colour in [(180, 180, 180), *(255 * palette(len(written["objects"])))]:
-        assert (np.abs(pixels - colour).max(axis=1) < 12).sum() > 20, colour
+    assert object_label(written["objects"][0]) in hover
