@@ -11,6 +11,12 @@ how antipodal it is (the angle between the grasp line and each contact normal ag
 friction cone, as in Nguyen 1988 and Dex-Net), whether it fits the gripper's opening, and how far
 the grasp line passes from the centre of mass. The gripper comes in from above: its approach
 direction is the one across the grasp line nearest to straight down (`approach_direction`).
+
+`best_grasp` is the best of these pairs. `ranked_grasps` adds the fallbacks that the scan checks
+(`pipeline.grasp_checks`) try when it fails: each pair slid over the surface in steps of half a
+pad (`slides`; only shifts that keep both contacts on the primitive), approached from above or
+level from either side (`approach_options`), and moved back along the approach until the palm
+clears the primitive (`within_reach`: a tall box is held near its top); all scored, best first.
 """
 
 from dataclasses import dataclass
@@ -22,6 +28,7 @@ from shapes.kinds.base import ContactPair
 from shapes.primitives import Primitive
 
 MAX_TILT_DEG = 30.0
+SLIDE_STEPS = 2  # each way, in half pads
 
 
 @dataclass(frozen=True)
@@ -104,10 +111,67 @@ def score(points, normals, mass_centre, gripper: Gripper) -> float:
     return antipodal * float(np.exp(-offset / max(width, 1e-9)))
 
 
+def approach_options(points: np.ndarray, up) -> list[np.ndarray]:
+    """From above (`approach_direction`) first, then level from either side of the grasp line
+    (none for a vertical line)."""
+    line = points[1] - points[0]
+    level = np.cross(line / np.linalg.norm(line), np.asarray(up, float) / np.linalg.norm(up))
+    above = [approach_direction(points, up)]
+    if np.linalg.norm(level) < 1e-6:
+        return above
+    level /= np.linalg.norm(level)
+    return [*above, level, -level]
+
+
+def slides(primitive: Primitive, points: np.ndarray, up, step: float,
+           steps: int = SLIDE_STEPS) -> list[np.ndarray]:
+    """The pair shifted across its grasp line by up to `steps` times `step` each way, along the
+    approach from above and level across it; only the shifts that leave both contacts on the
+    primitive's surface (a box face's, a cylinder's side along its axis). Unshifted first."""
+    line = points[1] - points[0]
+    down = approach_direction(points, up)
+    level = np.cross(line / np.linalg.norm(line), down)
+    offsets = sorted(((i, j) for i in range(-steps, steps + 1) for j in range(-steps, steps + 1)),
+                     key=lambda o: (abs(o[0]) + abs(o[1]), o))
+    shifted = [points + step * (i * down + j * level) for i, j in offsets]
+    return [p for p in shifted if on_surface(primitive, p)]
+
+
+def within_reach(primitive: Primitive, points: np.ndarray, approach: np.ndarray,
+                 gripper: Gripper) -> np.ndarray | None:
+    """The pair moved back along the approach as far as needed for the palm to clear the
+    primitive (its bounding box) with the pads' centres at the contacts; None when that leaves
+    the primitive's surface."""
+    half = primitive.dims / 2
+    behind = (primitive.translation - points.mean(axis=0)) @ -approach + float(
+        np.abs(primitive.rotation.T @ approach) @ half)
+    depth = gripper.finger_length - gripper.pad_size / 2
+    if behind <= depth:
+        return points
+    moved = points - approach * (behind - depth)
+    return moved if on_surface(primitive, moved) else None
+
+
+def on_surface(primitive: Primitive, points: np.ndarray) -> bool:
+    return primitive.surface_distance(points).max() <= 1e-9 * max(float(primitive.dims.max()), 1)
+
+
+def ranked_grasps(primitive: Primitive, up, mass_centre,
+                  gripper: Gripper = Gripper()) -> list[Grasp]:
+    """Every candidate pair, slid and approached each way, moved within the fingers' reach,
+    scored; best first (ties keep the unshifted pair and the approach from above first)."""
+    placed = [(reached, normals, approach)
+              for points, normals in candidates(primitive, up, mass_centre)
+              for shifted in slides(primitive, points, up, gripper.pad_size / 2)
+              for approach in approach_options(shifted, up)
+              if (reached := within_reach(primitive, shifted, approach, gripper)) is not None]
+    grasps = [Grasp(points, normals, float(np.linalg.norm(points[1] - points[0])),
+                    score(points, normals, mass_centre, gripper), approach)
+              for points, normals, approach in placed]
+    return sorted(grasps, key=lambda g: -g.score)
+
+
 def best_grasp(primitive: Primitive, up, mass_centre, gripper: Gripper = Gripper()) -> Grasp | None:
-    """The best-scoring candidate pair, or None when no pair scores above 0."""
-    scored = [Grasp(p, n, float(np.linalg.norm(p[1] - p[0])), score(p, n, mass_centre, gripper),
-                    approach_direction(p, up))
-              for p, n in candidates(primitive, up, mass_centre)]
-    scored = [g for g in scored if g.score > 0]
-    return max(scored, key=lambda g: g.score) if scored else None
+    """The best-scoring candidate, or None when none scores above 0."""
+    best = ranked_grasps(primitive, up, mass_centre, gripper)[:1]
+    return best[0] if best and best[0].score > 0 else None

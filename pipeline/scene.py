@@ -5,7 +5,9 @@ The stages are exposed so that callers (the evaluation) reuse what they have alr
 object of a segmented scene (an object the classifier's rejector refused whole is `rejected` in its
 result, with its open-set `score`: null without a rejector); `process_scene` chains them. Each
 returns the scene's result (what `result.json` holds) and the arrays the figures are drawn from;
-`write_outputs` writes result.json, PLY files and a PNG preview.
+`write_outputs` writes result.json, PLY files and a PNG preview. An object's grasp is the best of
+its candidates that passes the checks against the scan (`pipeline.grasp_checks`, whose
+`grasp_fields` documents `grasp` and `grasp_rejected`).
 """
 
 import time
@@ -15,7 +17,14 @@ import numpy as np
 
 from pipeline import checks
 from pipeline.classify import UNKNOWN, PartSpec, classify_object, up_frame
-from pipeline.grasping import Gripper, best_grasp
+from pipeline.grasp_checks import (
+    ScanCheckSpec,
+    choose_grasp,
+    grasp_fields,
+    gripper_reach,
+    scan_view,
+)
+from pipeline.grasping import Gripper, ranked_grasps
 from pipeline.io import Cloud, voxel_downsample, write_ply
 from pipeline.reconstruction import fit_primitive
 from pipeline.segmentation import SceneSegments, SceneSpec, segment_scene
@@ -30,15 +39,18 @@ class PipelineSpec:
     scene: SceneSpec = field(default_factory=SceneSpec)
     parts: PartSpec = field(default_factory=PartSpec)
     gripper: Gripper = field(default_factory=Gripper)
+    grasp_checks: ScanCheckSpec = field(default_factory=ScanCheckSpec)
 
     def __post_init__(self):
         checks.positive("voxel_size", self.voxel_size)
 
     @classmethod
     def from_config(cls, config) -> "PipelineSpec":
-        """From a config with voxel_size, scene, parts and gripper (configs/pipeline.yaml); a
-        wrong value raises InputError naming it as the config does (`scene.tolerance`)."""
-        groups = {"scene": SceneSpec, "parts": PartSpec, "gripper": Gripper}
+        """From a config with voxel_size, scene, parts, gripper and grasp_checks
+        (configs/pipeline.yaml); a wrong value raises InputError naming it as the config does
+        (`scene.tolerance`)."""
+        groups = {"scene": SceneSpec, "parts": PartSpec, "gripper": Gripper,
+                  "grasp_checks": ScanCheckSpec}
         values = {}
         for name, kind in groups.items():
             given = dict(config.get(name) or {})
@@ -110,7 +122,10 @@ def process_segmented(scene: SegmentedScene, classifier,
         tick = time.perf_counter()
         # Several parts: the grasp goes through the whole object's centre, not the fitted part's.
         mass_centre = points.mean(axis=0) if len(decision.parts) > 1 else fit.primitive.translation
-        grasp = best_grasp(fit.primitive, segments.up, mass_centre, spec.gripper)
+        view = scan_view(down.points, index, down.viewpoint, fit.primitive.translation,
+                         gripper_reach(fit.primitive.dims, spec.gripper, spec.grasp_checks))
+        chosen = choose_grasp(ranked_grasps(fit.primitive, segments.up, mass_centre, spec.gripper),
+                              view, spec.gripper, spec.grasp_checks)
         times["grasping"] += time.perf_counter() - tick
         objects.append({
             "id": number, "n_points": len(index), "class": decision.label,
@@ -125,9 +140,7 @@ def process_segmented(scene: SegmentedScene, classifier,
                           "residual": fit.residual, "dims": fit.primitive.dims.tolist(),
                           "rotation": fit.primitive.rotation.tolist(),
                           "translation": fit.primitive.translation.tolist()},
-            "grasp": None if grasp is None else {"points": grasp.points.tolist(),
-                                                 "width": grasp.width, "score": grasp.score,
-                                                 "approach": grasp.approach.tolist()},
+            **grasp_fields(chosen),
         })
     timings = scene.timings | times
     result = {"source": down.source, "n_points": scene.n_points, "n_downsampled": len(down),

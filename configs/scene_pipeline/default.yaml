@@ -33,3 +33,9 @@ gripper:              # pipeline.grasping.Gripper
   pad_size: 0.02      # side of the square finger pads
   finger_length: 0.1  # how far the fingers reach below the palm
   finger_thickness: 0.01
+grasp_checks:         # pipeline.grasp_checks.ScanCheckSpec: a grasp against the scan
+  surface_tolerance: 0.006  # a pad's points lie this near its patch (4 mm voxels, Kinect noise)...
+  min_pad_points: 4   # ...at least this many per pad
+  approach_distance: 0.1  # the gripper starts this far back along its approach...
+  open_margin: 0.02   # ...its fingers open this much wider than the grasp...
+  max_intruders: 3    # ...and meet at most this many of the scene's other points
