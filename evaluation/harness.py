@@ -24,6 +24,7 @@ from evaluation.labels import (
 from evaluation.metrics import (
     calibration,
     fit_temperature,
+    grasp_metrics,
     match,
     object_metrics,
     scene_metrics,
@@ -227,12 +228,27 @@ def evaluate_scenes(scenes: list[LabelledScene], classifier, cache: SceneCache,
             object_rows.append({"scene": scene.name, "true": kind, "n_points": len(index),
                                 "found": bool(cluster >= 0), "iou": float(iou),
                                 "pred": item["class"] if item else "",
-                                "confidence": item["confidence"] if item else float("nan")})
+                                "confidence": item["confidence"] if item else float("nan"),
+                                **grasp_columns(item)})
         scene_rows.append({"scene": scene.name, "objects": len(scene.objects),
                            "clusters": len(found), "matched": int((matching.found_of >= 0).sum()),
                            "over": matching.over, "under": matching.under,
                            "seconds": sum(result["timings_s"].values())})
     return object_rows, scene_rows, problems
+
+
+def grasp_columns(item: dict | None) -> dict:
+    """A matched object's grasp outcome (pipeline.grasp_checks.grasp_fields): `grasp` accepted or
+    the reason there is none (`missed`: no cluster), `proposed`: whether its best candidate
+    passed the scan checks first time (or the reason it failed; empty: nothing proposed),
+    `tried` candidates, and each accepted pad's evidence."""
+    if item is None:
+        return {"grasp": "missed", "proposed": "", "tried": 0, "pads": ""}
+    grasp, rejected = item["grasp"], item["grasp_rejected"]
+    candidates = (grasp or rejected)["candidates"]
+    proposed = (candidates["best_failed"] or "passed") if candidates["tried"] else ""
+    return {"grasp": "accepted" if grasp else rejected["reason"], "proposed": proposed,
+            "tried": candidates["tried"], "pads": "+".join(grasp["pads"]) if grasp else ""}
 
 
 def recipe_split(record: dict, split: str, size: int):
@@ -291,6 +307,7 @@ def evaluate(config, run: Path) -> dict:
     problems += rejected
     if scenes:
         metrics["scenes"] = scene_metrics(scene_object_rows, scene_rows)
+        metrics["grasps"] = grasp_metrics(scene_object_rows)
     metrics["problems"] = problems
     wrong = [r for r in object_rows if r["true"] != OTHER and r["pred"] != r["true"]]
     pictures = []

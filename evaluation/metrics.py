@@ -157,3 +157,31 @@ def scene_metrics(object_rows: list[dict], scene_rows: list[dict]) -> dict:
             "under": sum(r["under"] for r in scene_rows),
             "seconds_median": float(np.median([r["seconds"] for r in scene_rows]))
             if scene_rows else float("nan")}
+
+
+def grasp_metrics(object_rows: list[dict]) -> dict:
+    """The grasps of a scene evaluation's labelled objects (rows with `grasp`, `proposed`, `pads`
+    as evaluation.harness.grasp_columns makes them): the fraction of objects with an accepted
+    grasp (a missed object has none), of the objects given a proposal (their best candidate),
+    the fraction whose proposal passed the scan checks first time, why the others failed or
+    why an object has no grasp, and what the accepted pads rested on."""
+    proposed = [r for r in object_rows if r["proposed"]]
+    accepted = [r for r in object_rows if r["grasp"] == "accepted"]
+    return {"n_objects": len(object_rows),
+            "accepted": len(accepted) / len(object_rows) if object_rows else float("nan"),
+            "n_proposed": len(proposed),
+            "proposed_passed": float(np.mean([r["proposed"] == "passed" for r in proposed]))
+            if proposed else float("nan"),
+            "proposed_failed": _counts(r["proposed"] for r in proposed
+                                       if r["proposed"] != "passed"),
+            "no_grasp": _counts(r["grasp"] for r in object_rows if r["grasp"] != "accepted"),
+            "pads": _counts(r["pads"] for r in accepted),
+            "tried_mean": float(np.mean([r["tried"] for r in accepted])) if accepted
+            else float("nan")}
+
+
+def _counts(values) -> dict:
+    counts: dict = {}
+    for value in values:
+        counts[value] = counts.get(value, 0) + 1
+    return dict(sorted(counts.items()))

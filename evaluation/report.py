@@ -100,7 +100,8 @@ def write_report(run: Path, config, metrics: dict, object_rows, scene_object_row
     write_csv(run / "scenes.csv", scene_rows,
               ["scene", "objects", "clusters", "matched", "over", "under", "seconds"])
     write_csv(run / "scene_objects.csv", scene_object_rows,
-              ["scene", "true", "n_points", "found", "iou", "pred", "confidence"])
+              ["scene", "true", "n_points", "found", "iou", "pred", "confidence", "grasp",
+               "proposed", "tried", "pads"])
     blocks = {name: metrics[name] for name in ("test", "objects") if name in metrics}
     confusion_rows = [{"set": name, "true": block["classes"][i],
                        **dict(zip(block["classes"], row, strict=True))}

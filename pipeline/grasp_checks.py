@@ -91,8 +91,7 @@ class Choice:
 
     grasp: Grasp
     pads: tuple[str, str]
-    tried: int
-    rejected: Counter  # failure reason -> candidates
+    failures: tuple[str, ...]  # of the candidates tried before it, in order
 
 
 @dataclass(frozen=True)
@@ -100,8 +99,7 @@ class GraspRejected:
     """No candidate passed: `reason` is why the best one failed."""
 
     reason: str
-    tried: int
-    rejected: Counter
+    failures: tuple[str, ...]  # of the candidates tried, in order
 
 
 def scan_view(points: np.ndarray, own: np.ndarray, viewpoint, centre, reach: float) -> ScanView:
@@ -229,14 +227,14 @@ def choose_grasp(candidates: list[Grasp], view: ScanView, gripper: Gripper,
     (not fitting the opening, or not antipodal) are never tried."""
     scored = sorted((g for g in candidates if g.score > 0), key=lambda g: -g.score)
     if not scored:
-        return GraspRejected(unscored_reason(candidates, gripper), 0, Counter())
+        return GraspRejected(unscored_reason(candidates, gripper), ())
     reasons = []
     for grasp in scored[:spec.max_candidates]:
         outcome = check_grasp(grasp, view, gripper, spec)
         if outcome.failed is None:
-            return Choice(grasp, outcome.pads, len(reasons) + 1, Counter(reasons))
+            return Choice(grasp, outcome.pads, tuple(reasons))
         reasons.append(FAILURES[outcome.failed])
-    return GraspRejected(reasons[0], len(reasons), Counter(reasons))
+    return GraspRejected(reasons[0], tuple(reasons))
 
 
 def unscored_reason(candidates: list[Grasp], gripper: Gripper) -> str:
@@ -253,9 +251,12 @@ def grasp_fields(chosen: Choice | GraspRejected) -> dict:
     """An object's grasp in result.json: `grasp` (points, width, score, approach, each pad's
     evidence, `checks`: name -> true, or null where not measured, `candidates`) and
     `grasp_rejected` null; or `grasp` null and `grasp_rejected` with the `reason` and
-    `candidates`. `candidates`: how many were `tried` and the failure reasons of those
-    `rejected` (reason: count)."""
-    tried = {"tried": chosen.tried, "rejected": dict(chosen.rejected)}
+    `candidates`. `candidates`: how many were `tried`, why the best one failed (`best_failed`,
+    null: it passed or none was tried) and the failure reasons of those `rejected` (reason:
+    count)."""
+    failures = chosen.failures
+    tried = {"tried": len(failures) + isinstance(chosen, Choice),
+             "best_failed": failures[0] if failures else None, "rejected": dict(Counter(failures))}
     if isinstance(chosen, GraspRejected):
         return {"grasp": None, "grasp_rejected": {"reason": chosen.reason, "candidates": tried}}
     grasp = chosen.grasp

@@ -8,6 +8,7 @@ from evaluation.metrics import (
     calibration,
     confusion,
     fit_temperature,
+    grasp_metrics,
     match,
     object_metrics,
     per_class,
@@ -125,3 +126,18 @@ def test_object_metrics_count_rejections_of_other_and_false_ones_of_the_four():
     alone = object_metrics([_row("cube", "cube")])
     assert alone["false_rejection"] == 0 and alone["other"]["n"] == 0
     assert np.isnan(alone["other"]["rejected"])
+
+
+def test_grasp_metrics_count_accepted_objects_and_proposals_that_passed():
+    def row(grasp, proposed, tried=1, pads=""):
+        return {"grasp": grasp, "proposed": proposed, "tried": tried, "pads": pads}
+
+    rows = [row("accepted", "passed", 1, "seen+edge"), row("accepted", "approach_blocked", 3,
+            "seen+seen"), row("no_surface_under_pad", "no_surface_under_pad", 30),
+            row("too_wide", "", 0), row("missed", "", 0)]
+    grasps = grasp_metrics(rows)
+    assert grasps["accepted"] == 2 / 5 and grasps["n_proposed"] == 3
+    assert grasps["proposed_passed"] == 1 / 3
+    assert grasps["proposed_failed"] == {"approach_blocked": 1, "no_surface_under_pad": 1}
+    assert grasps["no_grasp"] == {"missed": 1, "no_surface_under_pad": 1, "too_wide": 1}
+    assert grasps["pads"] == {"seen+edge": 1, "seen+seen": 1} and grasps["tried_mean"] == 2

@@ -1,0 +1,114 @@
+"""The scan checks on hand-made scenes: a box on a table seen from in front, left and above."""
+
+import numpy as np
+
+from pipeline.grasp_checks import (
+    ScanCheckSpec,
+    ScanView,
+    check_grasp,
+    choose_grasp,
+    grasp_fields,
+)
+from pipeline.grasping import Gripper, ranked_grasps
+from shapes.primitives import Primitive
+
+UP = np.array([0.0, 0.0, 1.0])
+VIEWPOINT = np.array([-0.5, -1.0, 1.0])  # sees the box's top, front (-y) and left (-x) faces
+STEP = 0.004  # the pipeline's voxel grid
+GRIPPER, SPEC = Gripper(), ScanCheckSpec()
+
+
+def _rectangle(axis: int, at: float, low, high) -> np.ndarray:
+    """Grid points on the plane coordinate[axis] = at, the other two within low..high."""
+    other = [i for i in range(3) if i != axis]
+    u, v = (np.arange(lo, hi + 1e-9, STEP) for lo, hi in zip(low, high, strict=True))
+    grid = np.stack(np.meshgrid(u, v, indexing="ij"), axis=-1).reshape(-1, 2)
+    points = np.zeros((len(grid), 3))
+    points[:, other], points[:, axis] = grid, at
+    return points
+
+
+def _box_scan(half=(0.03, 0.05, 0.04)) -> np.ndarray:
+    """The faces of a box standing on z = 0 that VIEWPOINT sees: top, -y and -x."""
+    hx, hy, hz = half
+    return np.concatenate([_rectangle(2, 2 * hz, (-hx, -hy), (hx, hy)),
+                           _rectangle(1, -hy, (-hx, 0.0), (hx, 2 * hz)),
+                           _rectangle(0, -hx, (-hy, 0.0), (hy, 2 * hz))])
+
+
+def _table() -> np.ndarray:
+    table = _rectangle(2, 0.0, (-0.3, -0.3), (0.3, 0.3))
+    return table[(np.abs(table[:, 0]) > 0.035) | (np.abs(table[:, 1]) > 0.055)]
+
+
+def _box(dims=(0.06, 0.1, 0.08)) -> Primitive:
+    return Primitive("cube", np.array(dims, float), np.eye(3), np.array([0, 0, dims[2] / 2]))
+
+
+def _across_x_from_above(primitive):
+    """The best candidate across the box's x faces, coming down."""
+    return next(g for g in ranked_grasps(primitive, UP, primitive.translation, GRIPPER)
+                if abs((g.points[1] - g.points[0])[0]) > 0 and np.allclose(g.approach, -UP))
+
+
+def test_a_grasp_on_a_box_on_a_table_passes():
+    box = _box()
+    view = ScanView(_box_scan(), _table(), VIEWPOINT)
+    chosen = choose_grasp(ranked_grasps(box, UP, box.translation, GRIPPER), view, GRIPPER, SPEC)
+    assert chosen.failures == ()
+    assert np.isclose(chosen.grasp.width, 0.06)
+    # The left face is seen; the right one, turned away, meets the top face's edge.
+    assert sorted(chosen.pads) == ["edge", "seen"]
+    fields = grasp_fields(chosen)
+    assert fields["grasp_rejected"] is None
+    assert fields["grasp"]["checks"] == {"pad_surface": True, "friction_cone": True,
+                                         "clearance": True}
+    assert fields["grasp"]["candidates"] == {"tried": 1, "best_failed": None, "rejected": {}}
+
+
+def test_a_pad_on_air_has_no_surface_under_it():
+    too_wide = _box((0.1, 0.1, 0.08))  # the fit says 10 cm; the scan's box is 6 cm across x
+    outcome = check_grasp(_across_x_from_above(too_wide), ScanView(_box_scan(), _table(),
+                                                                   VIEWPOINT), GRIPPER, SPEC)
+    assert outcome.failed == "pad_surface"
+
+
+def test_a_neighbour_between_the_fingers_blocks_the_approach():
+    box = _box()
+    neighbour = _rectangle(0, 0.036, (-0.01, 0.0), (0.01, 0.1))  # between the face and the finger
+    view = ScanView(_box_scan(), np.concatenate([_table(), neighbour]), VIEWPOINT)
+    assert check_grasp(_across_x_from_above(box), view, GRIPPER, SPEC).failed == "clearance"
+    alone = ScanView(_box_scan(), _table(), VIEWPOINT)
+    assert check_grasp(_across_x_from_above(box), alone, GRIPPER, SPEC).failed is None
+
+
+def test_measured_normals_tilted_beyond_the_friction_cone_fail():
+    box = _box()
+    scan = _box_scan()
+    left = np.isclose(scan[:, 0], -0.03)
+    # The left face as measured leans 35 degrees about y (atan(0.5) is 26.6 degrees).
+    scan[left, 0] += np.tan(np.radians(35)) * (scan[left, 2] - 0.04)
+    view = ScanView(scan, _table(), VIEWPOINT)
+    assert check_grasp(_across_x_from_above(box), view, GRIPPER, SPEC).failed == "friction_cone"
+
+
+def test_a_flat_box_wider_than_the_opening_has_no_grasp_and_says_why():
+    flat = _box((0.26, 0.28, 0.05))
+    scan = np.concatenate([_rectangle(2, 0.05, (-0.13, -0.14), (0.13, 0.14)),
+                           _rectangle(1, -0.14, (-0.13, 0.0), (0.13, 0.05))])
+    chosen = choose_grasp(ranked_grasps(flat, UP, flat.translation, GRIPPER),
+                          ScanView(scan, _table(), VIEWPOINT), GRIPPER, SPEC)
+    assert grasp_fields(chosen) == {"grasp": None, "grasp_rejected": {
+        "reason": "too_wide", "candidates": {"tried": 0, "best_failed": None, "rejected": {}}}}
+
+
+def test_a_blocked_best_grasp_is_replaced_by_the_next_candidate():
+    box = _box()
+    neighbour = _rectangle(0, 0.045, (-0.05, 0.0), (0.05, 0.12))  # in the right finger's way
+    view = ScanView(_box_scan(), np.concatenate([_table(), neighbour]), VIEWPOINT)
+    candidates = ranked_grasps(box, UP, box.translation, GRIPPER)
+    chosen = choose_grasp(candidates, view, GRIPPER, SPEC)
+    assert chosen.failures[0] == "approach_blocked"
+    assert chosen.grasp is not candidates[0]
+    assert check_grasp(chosen.grasp, view, GRIPPER, SPEC).failed is None
+    assert grasp_fields(chosen)["grasp"]["candidates"]["best_failed"] == "approach_blocked"
