@@ -199,8 +199,11 @@ def intruders(view: ScanView, grasp: Grasp, gripper: Gripper, spec: ScanCheckSpe
 
 def inside(points: np.ndarray, centre, frame: np.ndarray, boxes: np.ndarray) -> int:
     """How many points lie in any of the boxes (pad-frame bounds about `centre`)."""
-    local = (points - centre) @ frame.T
-    hit = np.zeros(len(points), bool)
+    side = (points - centre) @ frame[2]
+    # All the boxes lie in one slab across the side axis: the rest need no more work.
+    slab = points[(side >= boxes[:, 2, 0].min()) & (side <= boxes[:, 2, 1].max())]
+    local = (slab - centre) @ frame.T
+    hit = np.zeros(len(slab), bool)
     for box in boxes:
         hit |= np.all((local >= box[:, 0]) & (local <= box[:, 1]), axis=1)
     return int(hit.sum())

@@ -107,7 +107,8 @@ def score(points, normals, mass_centre, gripper: Gripper) -> float:
     angles = [np.arccos(np.clip(-(normals[0] @ direction), -1, 1)),
               np.arccos(np.clip(normals[1] @ direction, -1, 1))]
     antipodal = float(np.prod([max(0.0, 1 - a / cone) for a in angles]))
-    offset = np.linalg.norm(np.cross(mass_centre - points[0], direction))
+    towards = mass_centre - points[0]
+    offset = np.linalg.norm(towards - (towards @ direction) * direction)
     return antipodal * float(np.exp(-offset / max(width, 1e-9)))
 
 
@@ -126,14 +127,13 @@ def approach_options(points: np.ndarray, up) -> list[np.ndarray]:
 def slides(primitive: Primitive, points: np.ndarray, up, step: float,
            steps: int = SLIDE_STEPS) -> list[np.ndarray]:
     """The pair shifted across its grasp line by up to `steps` times `step` each way, along the
-    approach from above and level across it; only the shifts that leave both contacts on the
-    primitive's surface (a box face's, a cylinder's side along its axis). Unshifted first."""
+    approach from above or level across it; only the shifts that leave both contacts on the
+    primitive's surface (a box face's, a cylinder's side along its axis). Nearest first."""
     line = points[1] - points[0]
     down = approach_direction(points, up)
-    level = np.cross(line / np.linalg.norm(line), down)
-    offsets = sorted(((i, j) for i in range(-steps, steps + 1) for j in range(-steps, steps + 1)),
-                     key=lambda o: (abs(o[0]) + abs(o[1]), o))
-    shifted = [points + step * (i * down + j * level) for i, j in offsets]
+    across = [down, np.cross(line / np.linalg.norm(line), down)]
+    shifted = [points] + [points + step * k * sign * direction
+                          for k in range(1, steps + 1) for direction in across for sign in (1, -1)]
     return [p for p in shifted if on_surface(primitive, p)]
 
 
@@ -165,8 +165,10 @@ def ranked_grasps(primitive: Primitive, up, mass_centre,
               for shifted in slides(primitive, points, up, gripper.pad_size / 2)
               for approach in approach_options(shifted, up)
               if (reached := within_reach(primitive, shifted, approach, gripper)) is not None]
+    scores: dict[bytes, float] = {}  # the approaches of a pair share its score
     grasps = [Grasp(points, normals, float(np.linalg.norm(points[1] - points[0])),
-                    score(points, normals, mass_centre, gripper), approach)
+                    scores.setdefault(points.tobytes() + normals.tobytes(),
+                                      score(points, normals, mass_centre, gripper)), approach)
               for points, normals, approach in placed]
     return sorted(grasps, key=lambda g: -g.score)
 
