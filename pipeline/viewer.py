@@ -88,8 +88,8 @@ def _grasp_line(item: dict) -> str:
     grasp = item["grasp"]
     if grasp:
         return f"grasp: width {100 * grasp['width']:.1f} cm, score {grasp['score']:.2f}"
-    # The scan checks give the reason an object has no grasp, where they were run.
-    return "no grasp" + (f": {item['reason']}" if item.get("reason") else "")
+    rejected = item.get("grasp_rejected")
+    return "no grasp" + (f": {rejected['reason']}" if rejected else "")
 
 
 def gripper_mesh(grasp: dict, gripper: Gripper) -> tuple[np.ndarray, np.ndarray]:

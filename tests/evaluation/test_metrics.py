@@ -8,6 +8,7 @@ from evaluation.metrics import (
     calibration,
     confusion,
     fit_temperature,
+    grasp_metrics,
     match,
     object_metrics,
     per_class,
@@ -134,3 +135,18 @@ def test_the_wilson_interval_of_a_rate():
     assert np.isclose(low, 0.7864, atol=1e-3) and np.isclose(high, 0.9565, atol=1e-3)
     assert abs(wilson_interval(0, 10)[0]) < 1e-12 and wilson_interval(10, 10)[1] > 0.999
     assert all(np.isnan(wilson_interval(0, 0)))
+
+
+def test_grasp_metrics_count_accepted_objects_and_proposals_that_passed():
+    def row(grasp, proposed, tried=1, pads=""):
+        return {"grasp": grasp, "proposed": proposed, "tried": tried, "pads": pads}
+
+    rows = [row("accepted", "passed", 1, "seen+edge"), row("accepted", "approach_blocked", 3,
+            "seen+seen"), row("no_surface_under_pad", "no_surface_under_pad", 30),
+            row("too_wide", "", 0), row("missed", "", 0)]
+    grasps = grasp_metrics(rows)
+    assert grasps["accepted"] == 2 / 5 and grasps["n_proposed"] == 3
+    assert grasps["proposed_passed"] == 1 / 3
+    assert grasps["proposed_failed"] == {"approach_blocked": 1, "no_surface_under_pad": 1}
+    assert grasps["no_grasp"] == {"missed": 1, "no_surface_under_pad": 1, "too_wide": 1}
+    assert grasps["pads"] == {"seen+edge": 1, "seen+seen": 1} and grasps["tried_mean"] == 2
