@@ -247,12 +247,13 @@ def recipe_split(record: dict, split: str, size: int):
 
 
 def synthetic_scenes(count: int, seed: int, spec: PipelineSpec) -> list[LabelledScene]:
-    """Generated scenes (shapes.scenes) with their objects as labelled ones."""
-    from shapes.scenes import make_scene
+    """Generated scenes (shapes.scenes: three objects apart) with their objects as labelled
+    ones."""
+    from shapes.scenes import APART, make_scene
 
     scenes = []
     for number in range(count):
-        scene = make_scene(np.random.default_rng([seed, number]))
+        scene = make_scene(np.random.default_rng([seed, number]), APART)
         cloud = downsample(Cloud(scene.points, {"object_id": scene.object_id},
                                  scene.cameras.mean(axis=0), f"scene{number}"), spec)
         ids = cloud.fields["object_id"]
