@@ -4,11 +4,13 @@ with the object it belongs to.
 
 Every object rests on the table in a stable pose (POSES): `standing` (a box on the face across its
 longest side, a cylinder or cone on its base), `lying` (a box on another face, a cylinder on its
-side, a cone on its slant) or `tipped` (a box, cylinder or cone leaning against a neighbour that
-stands on a face: its bottom edge on the table, its centre of mass past that edge toward the
-neighbour, its upper part against the neighbour). A sphere rests alike in every pose and is always
-`standing`. Objects never overlap (checked on their meshes); a `touching` one is placed against a
-neighbour with a gap of spec.contact_gap, the others keep spec.clearance from everything.
+side, a cone on its slant) or `tipped` (a box leaning against a neighbour that stands on a face:
+its bottom edge on the table, its centre of mass past that edge toward the neighbour, resting on
+it, the neighbour heavy enough not to tip over). Each kind draws from the poses it has
+(KIND_POSES): a cylinder or cone tilted against a neighbour rests on one point of its rim and
+rolls off sideways (MuJoCo shows it), and a sphere rests alike in every pose. Objects never
+overlap (checked on their meshes); a `touching` one is placed against a neighbour with a gap drawn
+from spec.contact_gap, the others keep spec.clearance from everything.
 
     python -m shapes.scenes out=DIR [seed=0] [objects=N] [views=V]
 
@@ -31,9 +33,15 @@ from shapes.primitives import Primitive, PrimitiveSpec
 from shapes.scanner import FLOOR_ID, NOISE_MODELS, ScannerSpec, random_camera, scan
 
 POSES = ("standing", "lying", "tipped")
+KIND_POSES = {"cube": POSES, "cylinder": ("standing", "lying"), "cone": ("standing", "lying"),
+              "sphere": ("standing",)}
 EDGE_STEP = 0.002  # spacing of the points along mesh edges that the gaps are measured from
 LEAN_GAP = 0.0005  # a tipped object's largest gap to what it leans on
-TIP_MARGIN = 0.003  # how far past its table edge a tipped object's centre of mass must be
+TIP_MARGIN = 0.003  # how far past its table edge a tipped box's centre of mass must be
+# A leaning box pushes its support over when its weight times its lever (its centre of mass past
+# its table edge) exceeds the support's weight times its own lever to the far edge of its base (a
+# horizontal contact force: the contact's height cancels); this is that ratio's largest value.
+SUPPORT_MOMENT = 0.5
 TRIES = 40  # draws of an object's dims and spot before its pose (or the scene) is given up
 
 
@@ -54,10 +62,11 @@ class SceneSpec:
 
     objects: how many (an int, or a range low, high), each of a class drawn from `classes`;
     area: side of the square of table they stand in; bumps: the floor's height noise (0: a flat
-    table); views: merged scans, one camera each; poses: relative weights of POSES;
+    table); views: merged scans, one camera each; poses: relative weights of POSES (each kind
+    draws from those of KIND_POSES it has, and stands if it has none of weight > 0);
     touching: chance that an object not tipped is placed against a neighbour, with a gap drawn
     from contact_gap; clearance: the least gap of an object placed apart; lean_deg: a tipped
-    object's tilt from upright; noise_models: each scene's scanner noise model is drawn from these
+    box's tilt from upright; noise_models: each scene's scanner noise model is drawn from these
     (empty: the scanner's own); primitives: the objects' dimensions (its attitude fields are not
     used: `poses` is). The scanner sees the whole scene, so it may cast more rays across than when
     it scans one shape.
@@ -232,7 +241,7 @@ def _arrange(rng, spec: SceneSpec) -> list[_Body]:
     """The scene's objects, placed. Tipped ones are placed last, as they lean on the others."""
     count = int(rng.integers(spec.objects[0], spec.objects[1] + 1))
     kinds = [spec.classes[rng.integers(len(spec.classes))] for _ in range(count)]
-    drawn = [(kind, "standing" if kind == "sphere" else _draw_pose(rng, spec.poses))
+    drawn = [(kind, _draw_pose(rng, {pose: spec.poses.get(pose, 0) for pose in KIND_POSES[kind]}))
              for kind in kinds]
     placed: list[_Body] = []
     for kind, pose in sorted(drawn, key=lambda item: item[1] == "tipped"):
@@ -248,6 +257,9 @@ def _arrange(rng, spec: SceneSpec) -> list[_Body]:
 
 
 def _draw_pose(rng, weights: dict) -> str:
+    """A pose drawn by its weight; "standing" when none weighs anything."""
+    if not sum(weights.values()) > 0:
+        return "standing"
     names = list(weights)
     p = np.array([weights[n] for n in names], dtype=float)
     return names[rng.choice(len(names), p=p / p.sum())]
@@ -264,7 +276,7 @@ def _place(rng, spec: SceneSpec, kind: str, pose: str, placed: list[_Body]) -> _
     for _ in range(TRIES):
         dims = get_kind(kind).sample_dims(rng, spec.primitives)
         if pose == "tipped":
-            body = _lean(rng, spec, kind, dims, placed, supports[rng.integers(len(supports))])
+            body = _lean(rng, spec, dims, placed, supports[rng.integers(len(supports))])
         elif touching:
             body = _against(rng, spec, _Body.of(_resting(rng, spec, kind, dims, pose), pose),
                             placed, int(rng.integers(len(placed))))
@@ -277,8 +289,10 @@ def _place(rng, spec: SceneSpec, kind: str, pose: str, placed: list[_Body]) -> _
 
 
 def _holds_a_lean(body: _Body) -> bool:
-    """Whether an object can be leant on: it stands on a face (a box, a standing cylinder or
-    cone)."""
+    """Whether an object can be leant on: it stands on a face (a box not itself leaning, a
+    standing cylinder or cone)."""
+    if body.pose == "tipped":
+        return False
     return body.home.kind == "cube" or (body.home.kind != "sphere" and body.pose == "standing")
 
 
@@ -302,24 +316,32 @@ def _against(rng, spec, body: _Body, placed, neighbour: int) -> _Body | None:
     return replace(body, touches=neighbour)
 
 
-def _lean(rng, spec, kind, dims, placed, support: int) -> _Body | None:
-    """An upright box, cylinder or cone tilted toward placed[support], its bottom edge on the
-    table, slid against it; None unless it would fall toward the support without it and its
-    centre of mass lies between its table edge and the support's contact (so it rests there)."""
+def _lean(rng, spec, dims, placed, support: int) -> _Body | None:
+    """A box standing on the face across its longest side, its thinner other side toward
+    placed[support], tilted toward it on a bottom edge and slid against it; None unless it
+    would fall toward the support without it and its centre of mass lies between its table edge
+    and the support's contact (so it rests there)."""
     tilt, yaw = math.radians(rng.uniform(*spec.lean_deg)), rng.uniform(0, 2 * math.pi)
+    longest = int(np.argmax(dims))
+    holder = placed[support]
+    thinner = min((i for i in range(3) if i != longest), key=lambda i: dims[i])
     # Tilting about world x moves the top toward -y; the yaw turns that toward the support.
-    rotation = _rot_z(yaw) @ Rotation.from_euler("x", tilt).as_matrix() @ _upright(rng, kind,
-                                                                                  dims)
-    primitive = _on_table(kind, dims, rotation)
+    rotation = (_rot_z(yaw) @ Rotation.from_euler("x", tilt).as_matrix()
+                @ _box_axes(longest, thinner))
+    primitive = _on_table("cube", dims, rotation)
     toward = _rot_z(yaw)[:2, 1] * -1
-    if not _tips_toward(primitive, toward):
+    lever = _lever(primitive, toward)
+    if lever <= TIP_MARGIN:
         return None
-    body = _slide(_Body.of(primitive, "tipped"), placed[support], toward, LEAN_GAP / 2)
+    body = _slide(_Body.of(primitive, "tipped"), holder, toward, LEAN_GAP / 2)
     if body is None or not _fits(body, spec, placed, support):
         return None
     points = body.edges + body.offset
-    contact = points[np.argmin(np.abs(placed[support].signed_distance(points)))]
-    if (contact[:2] - _mass_centre(body.primitive)[:2]) @ toward <= 0:
+    contact = points[np.argmin(np.abs(holder.signed_distance(points)))]
+    if (contact[:2] - body.centre[:2]) @ toward <= 0:
+        return None
+    holds = -_lever(holder.primitive, -toward) * _volume(holder.primitive)
+    if _volume(primitive) * lever > SUPPORT_MOMENT * holds:
         return None
     return replace(body, touches=support)
 
@@ -368,16 +390,6 @@ def _resting(rng, spec: SceneSpec, kind: str, dims: np.ndarray, pose: str) -> Pr
     return _on_table(kind, dims, rotation)
 
 
-def _upright(rng, kind: str, dims: np.ndarray) -> np.ndarray:
-    """A lean's starting rotation: upright (a box on the face across its longest side, its
-    thinner other side along y, the direction it will tilt in), spun about z if round."""
-    if kind == "cube":
-        longest = int(np.argmax(dims))
-        others = [i for i in range(3) if i != longest]
-        return _box_axes(longest, min(others, key=lambda i: dims[i]))
-    return _rot_z(rng.uniform(0, 2 * math.pi))
-
-
 def _box_axes(up: int, across: int) -> np.ndarray:
     """The rotation taking local axis `up` to world z and `across` to world y."""
     rotation = np.zeros((3, 3))
@@ -395,12 +407,12 @@ def _on_table(kind: str, dims: np.ndarray, rotation: np.ndarray) -> Primitive:
     return replace(lying, translation=np.array([0.0, 0.0, -float(lowest)]))
 
 
-def _tips_toward(primitive: Primitive, direction: np.ndarray) -> bool:
-    """Whether the primitive's centre of mass lies past all its table contacts along the
-    horizontal `direction` (so that it falls that way)."""
+def _lever(primitive: Primitive, direction: np.ndarray) -> float:
+    """How far the centre of mass lies past all the table contacts along the horizontal
+    `direction` (> 0: it falls that way; < 0: minus its lever against tipping that way)."""
     vertices = primitive.mesh()[0]
     contacts = vertices[vertices[:, 2] < vertices[:, 2].min() + 1e-4, :2]
-    return bool(((_mass_centre(primitive)[:2] - contacts) @ direction).min() > TIP_MARGIN)
+    return float(((_mass_centre(primitive)[:2] - contacts) @ direction).min())
 
 
 def _mass_centre(primitive: Primitive) -> np.ndarray:
@@ -409,6 +421,13 @@ def _mass_centre(primitive: Primitive) -> np.ndarray:
     if primitive.kind != "cone":
         return primitive.translation
     return primitive.translation - primitive.rotation[:, 2] * primitive.dims[2] / 4
+
+
+def _volume(primitive: Primitive) -> float:
+    width, _, height = primitive.dims
+    return {"cube": float(np.prod(primitive.dims)), "cylinder": math.pi / 4 * width**2 * height,
+            "cone": math.pi / 12 * width**2 * height, "sphere": math.pi / 6 * width**3
+            }[primitive.kind]
 
 
 def _rot_z(angle: float) -> np.ndarray:

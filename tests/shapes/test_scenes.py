@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from shapes import InputError
-from shapes.scenes import POSES, SceneSpec, main, make_scene
+from shapes.scenes import SceneSpec, main, make_scene
 from tests.helpers import run_module
 
 UP = np.array([0.0, 0.0, 1.0])
@@ -55,12 +55,13 @@ def test_each_pose_is_a_resting_pose_of_its_kind(scenes):
             seen.add((primitive.kind, pose))
             axis = primitive.rotation[:, 2]
             vertical = np.abs(primitive.rotation.T @ UP)  # |cos| of each local axis to up
+            assert pose in ("standing", "lying") or (pose, primitive.kind) == ("tipped", "cube")
             if primitive.kind == "sphere":
                 assert pose == "standing"
-            elif pose == "tipped":  # leaning: its axis (a box's longest) tilted 15-50 degrees
-                longest = np.argmax(primitive.dims) if primitive.kind == "cube" else 2
-                tilt = np.degrees(np.arccos(vertical[longest]))
+            elif pose == "tipped":  # a box leaning: its longest axis tilted 15-50 degrees
+                tilt = np.degrees(np.arccos(vertical[np.argmax(primitive.dims)]))
                 assert 15 - 1e-6 <= tilt <= 50 + 1e-6
+                assert np.isclose(vertical.min(), 0, atol=1e-9)  # on an edge, not a corner
             elif primitive.kind == "cube":  # on a face: one axis vertical, the longest if standing
                 assert np.isclose(vertical.max(), 1)
                 assert (np.argmax(vertical) == np.argmax(primitive.dims)) == (pose == "standing") \
@@ -73,7 +74,7 @@ def test_each_pose_is_a_resting_pose_of_its_kind(scenes):
                 apex = primitive.translation + axis * primitive.dims[2] / 2
                 assert abs(apex[2]) < 1e-3 and axis @ UP < 0
     assert {("cylinder", "lying"), ("cube", "lying"), ("cone", "lying")} <= seen
-    assert any(pose == "tipped" for _, pose in seen)
+    assert ("cube", "tipped") in seen
 
 
 @pytest.mark.slow  # the 20 scenes of the fixture: 4-6 s
@@ -95,12 +96,17 @@ def test_tipped_and_touching_objects_are_against_their_neighbour(scenes):
 def test_counts_poses_and_sizes_follow_the_default_spec(scenes):
     counts = [len(scene.primitives) for scene in scenes]
     assert set(counts) <= {1, 2, 3, 4, 5} and {1, 5} <= set(counts)
-    poses = [pose for scene in scenes
-             for p, pose in zip(scene.primitives, scene.poses, strict=True) if p.kind != "sphere"]
-    share = {pose: poses.count(pose) / len(poses) for pose in POSES}
-    # A tipped object needs a neighbour standing on a face; without one it rests on its own.
-    assert 0.05 <= share["tipped"] <= 0.2
-    assert abs(share["standing"] - 0.5) < 0.15 and abs(share["lying"] - 0.3) < 0.15
+
+    def share(kinds, pose):
+        poses = [drawn for scene in scenes
+                 for p, drawn in zip(scene.primitives, scene.poses, strict=True) if p.kind in kinds]
+        return poses.count(pose) / len(poses)
+
+    # Cylinders and cones cannot lean: they stand and lie 0.5 : 0.3 (here 31 of them).
+    assert abs(share(("cylinder", "cone"), "lying") - 0.3 / 0.8) < 0.2
+    # A box leans only on a neighbour standing on a face; without one it rests on its own.
+    assert 0.05 <= share(("cube",), "tipped") <= 0.3
+    assert abs(share(("cube",), "lying") - 0.3) < 0.15
     kinds = {p.kind for scene in scenes for p in scene.primitives}
     assert kinds == {"cube", "cylinder", "cone", "sphere"}
     dims = [p.dims for scene in scenes for p in scene.primitives]
@@ -148,6 +154,13 @@ def test_a_bad_spec_is_refused_in_one_line(change, message):
     with pytest.raises(InputError, match=message) as error:
         replace(SceneSpec(), **change)
     assert "\n" not in str(error.value)
+
+
+def test_boxes_lean_on_a_box_standing_on_a_face():
+    spec = SceneSpec(objects=3, classes=("cube",), poses={"tipped": 1.0})
+    scene = make_scene(np.random.default_rng(5), spec)
+    # The first has nothing to lean on; the others lean on it, never on a leaning box.
+    assert scene.poses == ["standing", "tipped", "tipped"] and scene.touches == [None, 0, 0]
 
 
 def test_a_crowded_area_is_refused():
