@@ -42,6 +42,8 @@ TIP_MARGIN = 0.003  # how far past its table edge a tipped box's centre of mass 
 # its table edge) exceeds the support's weight times its own lever to the far edge of its base (a
 # horizontal contact force: the contact's height cancels); this is that ratio's largest value.
 SUPPORT_MOMENT = 0.5
+# Boxes thinner than this fall from a lean in MuJoCo's trials (its soft contacts on thin edges).
+LEAN_THINNEST = 0.02
 TRIES = 40  # draws of an object's dims and spot before its pose (or the scene) is given up
 
 
@@ -81,7 +83,7 @@ class SceneSpec:
     touching: float = 0.3
     contact_gap: tuple[float, float] = (0.0, 0.003)
     clearance: float = 0.03
-    lean_deg: tuple[float, float] = (15.0, 50.0)
+    lean_deg: tuple[float, float] = (15.0, 35.0)
     noise_models: tuple[str, ...] = NOISE_MODELS
     primitives: PrimitiveSpec = field(default_factory=lambda: PrimitiveSpec(size=(0.03, 0.25)))
     scanner: ScannerSpec = field(default_factory=lambda: ScannerSpec(
@@ -319,8 +321,10 @@ def _against(rng, spec, body: _Body, placed, neighbour: int) -> _Body | None:
 def _lean(rng, spec, dims, placed, support: int) -> _Body | None:
     """A box standing on the face across its longest side, its thinner other side toward
     placed[support], tilted toward it on a bottom edge and slid against it; None unless it
-    would fall toward the support without it and its centre of mass lies between its table edge
-    and the support's contact (so it rests there)."""
+    would fall toward the support without it and rests on it above its centre of mass and past
+    it (so the box lies between its two contacts)."""
+    if dims.min() < LEAN_THINNEST:
+        return None
     tilt, yaw = math.radians(rng.uniform(*spec.lean_deg)), rng.uniform(0, 2 * math.pi)
     longest = int(np.argmax(dims))
     holder = placed[support]
@@ -338,7 +342,7 @@ def _lean(rng, spec, dims, placed, support: int) -> _Body | None:
         return None
     points = body.edges + body.offset
     contact = points[np.argmin(np.abs(holder.signed_distance(points)))]
-    if (contact[:2] - body.centre[:2]) @ toward <= 0:
+    if (contact[:2] - body.centre[:2]) @ toward <= 0 or contact[2] <= body.centre[2]:
         return None
     holds = -_lever(holder.primitive, -toward) * _volume(holder.primitive)
     if _volume(primitive) * lever > SUPPORT_MOMENT * holds:

@@ -58,9 +58,9 @@ def test_each_pose_is_a_resting_pose_of_its_kind(scenes):
             assert pose in ("standing", "lying") or (pose, primitive.kind) == ("tipped", "cube")
             if primitive.kind == "sphere":
                 assert pose == "standing"
-            elif pose == "tipped":  # a box leaning: its longest axis tilted 15-50 degrees
+            elif pose == "tipped":  # a box leaning: its longest axis tilted 15-35 degrees
                 tilt = np.degrees(np.arccos(vertical[np.argmax(primitive.dims)]))
-                assert 15 - 1e-6 <= tilt <= 50 + 1e-6
+                assert 15 - 1e-6 <= tilt <= 35 + 1e-6
                 assert np.isclose(vertical.min(), 0, atol=1e-9)  # on an edge, not a corner
             elif primitive.kind == "cube":  # on a face: one axis vertical, the longest if standing
                 assert np.isclose(vertical.max(), 1)
@@ -160,7 +160,9 @@ def test_boxes_lean_on_a_box_standing_on_a_face():
     spec = SceneSpec(objects=3, classes=("cube",), poses={"tipped": 1.0})
     scene = make_scene(np.random.default_rng(5), spec)
     # The first has nothing to lean on; the others lean on it, never on a leaning box.
-    assert scene.poses == ["standing", "tipped", "tipped"] and scene.touches == [None, 0, 0]
+    assert scene.poses[0] == "standing" and scene.poses.count("tipped") >= 1
+    for pose, other in zip(scene.poses, scene.touches, strict=True):
+        assert (other is not None and scene.poses[other] != "tipped") == (pose == "tipped")
 
 
 def test_a_crowded_area_is_refused():
