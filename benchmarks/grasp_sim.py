@@ -65,7 +65,7 @@ def scene_trials(scene: Scene, number: int, classifier, spec: PipelineSpec,
             closure = None if grasp is None else check_grasp(grasp, primitive, trial.friction)
             rows.append({
                 "scene": number, "object": index, "kind": primitive.kind,
-                "pose": scene.poses[index] if hasattr(scene, "poses") else "",
+                "pose": scene.poses[index],
                 "size": round(float(primitive.dims.max()), 4), "observed": len(observed),
                 "found": item is not None, "predicted": item["class"] if item else "",
                 "method": method, "success": done.result.success,
