@@ -62,7 +62,8 @@ def centre_of_mass(mesh) -> np.ndarray:
 
 def line_contacts(mesh, origin, direction):
     """Where the line `origin + t * direction` enters and leaves a convex mesh: points (2 x 3, in
-    the order of t) and the outward face normals there, or None when it misses."""
+    the order of t) and the outward face normals there, or None when it misses or only grazes
+    it (enters and leaves at one point)."""
     vertices, triangles = mesh
     a, b, c = np.asarray(vertices, float)[np.asarray(triangles)].transpose(1, 0, 2)
     direction = np.asarray(direction, float) / np.linalg.norm(direction)
@@ -78,7 +79,7 @@ def line_contacts(mesh, origin, direction):
     v = (q @ direction) * inverse
     t = np.einsum("ij,ij->i", edge2, q) * inverse
     hit = usable & (u >= 0) & (v >= 0) & (u + v <= 1)
-    if not hit.any():
+    if not hit.any() or np.ptp(t[hit]) < 1e-6:  # metres
         return None
     which = np.flatnonzero(hit)[[np.argmin(t[hit]), np.argmax(t[hit])]]
     normals = np.cross(edge1[which], edge2[which])

@@ -64,8 +64,11 @@ class SceneSpec:
 
     objects: how many (an int, or a range low, high), each of a class drawn from `classes`;
     area: side of the square of table they stand in; bumps: the floor's height noise (0: a flat
-    table); views: merged scans, one camera each; poses: relative weights of POSES (each kind
-    draws from those of KIND_POSES it has, and stands if it has none of weight > 0);
+    table); table_margin: how far around the objects the camera sees the table (a depth camera
+    over a tabletop sees its whole top, so that a small object alone still stands on a plane
+    large enough to be found); views: merged scans, one camera each; poses: relative weights of
+    POSES (each kind draws from those of KIND_POSES it has, and stands if it has none of weight
+    > 0);
     touching: chance that an object not tipped is placed against a neighbour, with a gap drawn
     from contact_gap; clearance: the least gap of an object placed apart; lean_deg: a tipped
     box's tilt from upright; noise_models: each scene's scanner noise model is drawn from these
@@ -78,6 +81,7 @@ class SceneSpec:
     classes: tuple[str, ...] = CLASSES
     area: float = 0.8
     bumps: float = 0.0
+    table_margin: float = 0.15
     views: int = 1
     poses: dict = field(default_factory=lambda: {"standing": 0.5, "lying": 0.3, "tipped": 0.2})
     touching: float = 0.3
@@ -98,9 +102,9 @@ class SceneSpec:
         if not self.classes or not set(self.classes) <= set(CLASSES):
             raise InputError(f"scene classes must be some of {', '.join(CLASSES)}, "
                              f"got {self.classes!r}")
-        if not self.area > 0 or not self.bumps >= 0:
-            raise InputError(f"scene area must be > 0 and bumps >= 0, got {self.area}, "
-                             f"{self.bumps}")
+        if not self.area > 0 or not self.bumps >= 0 or not self.table_margin >= 0:
+            raise InputError(f"scene area must be > 0, bumps and table_margin >= 0, got "
+                             f"{self.area}, {self.bumps}, {self.table_margin}")
         if not isinstance(self.views, int) or self.views < 1:
             raise InputError(f"scene views must be an integer >= 1, got {self.views!r}")
         _check_weights(self.poses)
@@ -121,7 +125,7 @@ class SceneSpec:
 
 # Three objects of 6-20 cm apart on a sand-like floor, four merged views: the scenes the
 # segmentation tests and the evaluation's generated scenes are measured on.
-APART = SceneSpec(objects=3, area=0.6, bumps=0.003, views=4,
+APART = SceneSpec(objects=3, area=0.6, bumps=0.003, table_margin=0.0, views=4,
                   poses={"standing": 0.6, "lying": 0.4}, touching=0.0, noise_models=(),
                   primitives=PrimitiveSpec(size=(0.06, 0.2)))
 
@@ -152,7 +156,7 @@ def make_scene(rng: np.random.Generator, spec: SceneSpec = SceneSpec()) -> Scene
     target = np.array([0.0, 0.0, 0.05])
     radius = spec.area * 0.75
     views = [scan(meshes, random_camera(rng, target, scanner), target, radius, rng, scanner,
-                  floor=floor) for _ in range(spec.views)]
+                  spec.table_margin, floor) for _ in range(spec.views)]
     points = np.concatenate([v.points for v in views])
     ids = np.concatenate([v.mesh_ids for v in views])
     return Scene(points, np.where(ids == FLOOR_ID, 0, ids), primitives,

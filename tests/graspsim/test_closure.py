@@ -54,3 +54,11 @@ def test_a_line_across_a_cone_s_flank_is_outside_a_slippery_cone_and_a_miss_is_n
 def test_the_centre_of_mass_of_a_cone_lies_a_quarter_up_its_axis():
     cone = Primitive("cone", np.array([0.1, 0.1, 0.2]), np.eye(3), np.array([0, 0, 0.1]))
     assert np.allclose(centre_of_mass(cone.mesh()), [0, 0, 0.05], atol=1e-4)
+
+
+
+def test_a_line_through_one_corner_only_is_no_closure():
+    box = Primitive("cube", np.array([0.1, 0.1, 0.1]), np.eye(3), np.array([0.0, 0.0, 0.05]))
+    # In the top face's plane, across the corner (0.05, 0.05, 0.1) and nowhere else.
+    check = check_grasp(_grasp([[0.0, 0.1, 0.1], [0.1, 0.0, 0.1]]), box, mu=0.5)
+    assert not check.force_closure and check.points is None
