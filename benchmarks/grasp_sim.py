@@ -6,7 +6,8 @@ the recovery bounding-box grasp of those points.
 
     python -m benchmarks.grasp_sim scenes=N seed=S [checkpoint=default] [trial.friction=0.5]
 
-An object the pipeline did not find (no cluster matches it at IoU >= 0.5) has no grasp proposed.
+An object the pipeline did not find (no cluster matches it at IoU >= 0.5, or the pipeline gave up
+on its scene) has no grasp proposed.
 Writes trials.csv (one row per object and method), table.md (success per method with its 95 %
 Wilson interval, per class, per pose, per failure reason; how well force closure on the true mesh
 predicts the outcome), strip.png (the final state of some of the pipeline's trials) and
@@ -46,10 +47,14 @@ def scene_trials(scene: Scene, number: int, classifier, spec: PipelineSpec,
     """One row per (object, method) of a scanned scene, and the pipeline's trials (for pictures)."""
     cloud = downsample(Cloud(scene.points, {"object_id": scene.object_id}, scene.cameras[0],
                              f"scene{number}"), spec)
-    result, arrays = process_segmented(segment(cloud, spec, downsampled=True), classifier, spec)
+    try:
+        result, arrays = process_segmented(segment(cloud, spec, downsampled=True), classifier,
+                                           spec)
+        found = [np.flatnonzero(arrays["object_of"] == item["id"]) for item in result["objects"]]
+    except InputError:  # the pipeline gave up on the scene (no support surface): nothing found
+        result, found = {"objects": []}, []
     ids = cloud.fields["object_id"]
     truth = [np.flatnonzero(ids == k) for k in range(1, len(scene.primitives) + 1)]
-    found = [np.flatnonzero(arrays["object_of"] == item["id"]) for item in result["objects"]]
     matched = match(found, truth).found_of
     rows, shown = [], []
     for index, primitive in enumerate(scene.primitives):
