@@ -30,7 +30,7 @@ from graspsim.picture import picture
 from graspsim.proposals import oracle_grasp, random_antipodal, recovery_grasp
 from graspsim.trial import REASONS, TrialSpec, run_trial
 from model.figures import pyplot, save_figure
-from model.inference import Classifier
+from pipeline.classify import load_classifier
 from pipeline.grasping import Grasp
 from pipeline.io import Cloud
 from pipeline.scene import PipelineSpec, downsample, process_segmented, segment
@@ -176,7 +176,7 @@ def run_benchmark(config: DictConfig) -> tuple[list[dict], list]:
     tabletop = _spec(SceneSpec, config.tabletop, "tabletop")
     if config.scenes < 1:
         raise InputError(f"scenes must be >= 1, got {config.scenes}")
-    classifier = Classifier(config.checkpoint, rejector=config.rejector)
+    classifier = load_classifier(config.checkpoint, config.rejector)
     rows, shown = [], []
     for number in range(config.scenes):
         scene = make_scene(np.random.default_rng([config.seed, number]), tabletop)

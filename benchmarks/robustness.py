@@ -21,7 +21,7 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
 from evaluation.metrics import calibration
-from model.inference import Classifier
+from pipeline.classify import load_classifier
 from shapes import CLASSES, InputError
 from shapes.atomic import atomic_path, write_json
 from shapes.corruptions import FAMILIES, SEVERITIES, get_family, stream
@@ -29,7 +29,7 @@ from shapes.dataset import DatasetSpec, generate_sample
 from shapes.voxelize import voxelize
 
 
-def score(classifier: Classifier, size: int, seed: int, families=None) -> dict:
+def score(classifier, size: int, seed: int, families=None) -> dict:
     """Accuracy and calibration of `classifier` on the four classes' shapes among `size` of its
     recipe's test split, clean and under each of `families` (names; None: all) at every
     severity."""
@@ -117,7 +117,7 @@ def main(config: DictConfig) -> None:
     run = Path(HydraConfig.get().runtime.output_dir)
     started = time.perf_counter()
     try:
-        classifier = Classifier(config.checkpoint)
+        classifier = load_classifier(config.checkpoint)
         results = score(classifier, config.size, config.seed, config.families)
     except InputError as error:
         sys.exit(f"error: {error}")

@@ -6,7 +6,7 @@ defaults:
   - scene_pipeline: default  # the pipeline's parameters (and lengths=kinect|laser)
   - override hydra/job_logging: disabled
 
-checkpoint: default   # the shipped model, or a training run's folder
+checkpoint: default   # the shipped model, a training run's folder, or geometric
 rejector: beside      # open-set rejector (model.openset): beside = the checkpoint folder's
                       # rejector.json if it has one; null: none; or a rejector.json path
 test: null            # synthetic split(s): DIR/test.npz, or a list

@@ -4,7 +4,7 @@ defaults:
   - override hydra/job_logging: disabled
   - _self_
 
-checkpoint: default   # the shipped model, or a training run's folder
+checkpoint: default   # the shipped model, a training run's folder, or geometric
 size: 300             # shapes of the recipe's test split
 seed: 0               # the corruptions' random streams
 families: null        # null: all of shapes.corruptions.FAMILIES; or a list: [rim, noise]

@@ -29,8 +29,8 @@ from evaluation.metrics import (
     scene_metrics,
     summary,
 )
-from model.inference import Classifier, versions
-from pipeline.classify import classify_object, up_frame
+from model.inference import versions
+from pipeline.classify import classify_object, load_classifier, up_frame
 from pipeline.io import Cloud, read_cloud
 from pipeline.scene import PipelineSpec, SegmentedScene, downsample, process_segmented, segment
 from shapes import InputError
@@ -102,7 +102,7 @@ def progress(unit):
     return lambda items: tqdm(items, unit=unit, disable=not sys.stderr.isatty())
 
 
-def calibrate(classifier: Classifier, size: int) -> dict:
+def calibrate(classifier, size: int) -> dict:
     """Fit the classifier's temperature on its recipe's validation split."""
     split = recipe_split(classifier.record, "val", size)
     raw = classifier.grids(split.voxels)
@@ -112,7 +112,7 @@ def calibrate(classifier: Classifier, size: int) -> dict:
             "ece_after": calibration(classifier.grids(split.voxels), split.labels)["ece"]}
 
 
-def score_splits(classifier: Classifier, paths: list[Path], size: int) -> dict:
+def score_splits(classifier, paths: list[Path], size: int) -> dict:
     """Synthetic test splits (files, or the recipe's own test split when none is given)."""
     known = tuple(classifier.record["classes"])
     if paths:
@@ -264,7 +264,7 @@ def synthetic_scenes(count: int, seed: int, spec: PipelineSpec) -> list[Labelled
 def evaluate(config, run: Path) -> dict:
     """What `configs/evaluate.yaml` asks for: the metrics, the report written into `run`."""
     spec = PipelineSpec.from_config(config)
-    classifier = Classifier(config.checkpoint, rejector=config.rejector)
+    classifier = load_classifier(config.checkpoint, config.rejector)
     metrics = {"checkpoint": str(config.checkpoint), "versions": versions(),
                "seed": config.synthetic.seed}
     if config.calibrate:

@@ -1,7 +1,7 @@
 """Hydra entry point: scanned scenes to classified objects and grasping points.
 
-    python -m pipeline input=PATH [checkpoint=default] [rejector=beside|null|FILE] [merge=true]
-                      [lengths=kinect|laser]
+    python -m pipeline input=PATH [checkpoint=default|RUN|geometric] [rejector=beside|null|FILE]
+                      [merge=true] [lengths=kinect|laser]
 
 PATH is a cloud file, a folder (each cloud file one scene) or a list `[a.pcd,b.pcd]`; with
 `merge=true` a list is several views of one scene. Each scene's result.json, PLY files, PNG
@@ -13,6 +13,8 @@ SCENE is the file's stem (merged views: the stems joined by `+`), with every cha
 letters, digits and `._+-` replaced by `_`, leading dots dropped (never `.`, `..` or hidden) and
 `scene` when nothing is left. Scenes of one run whose names collide (`s.pcd`, `s.xyz`) keep their
 extension (`s_pcd`, `s_xyz`); a name still taken gets `_2`, `_3`, ...
+
+`checkpoint=geometric` classifies by fitting the four primitives instead (pipeline.geometric).
 """
 
 import re
@@ -24,7 +26,7 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, ListConfig, OmegaConf
 
-from model.inference import Classifier
+from pipeline.classify import load_classifier
 from pipeline.io import SUFFIXES, merge, read_cloud
 from pipeline.scene import PipelineSpec, process_scene, write_outputs
 from shapes import InputError
@@ -92,7 +94,7 @@ def main(config: DictConfig) -> None:
             else config.input, config.merge)]
         if not work:
             raise InputError(f"no point cloud files in {config.input}")
-        classifier = Classifier(config.checkpoint, rejector=config.rejector)
+        classifier = load_classifier(config.checkpoint, config.rejector)
     except InputError as error:
         sys.exit(f"error: {error}")
     failed = 0

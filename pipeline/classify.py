@@ -9,18 +9,32 @@ and a model trained with negative shapes may call it `other`: such an object or 
 counts as uncertain, whatever its confidence, so an object refused whole is split into parts (it
 may be several objects merged), and with no part accepted it is `unknown`. Points are rotated into
 the frame of the support plane ("up" = z) before they are voxelized, as the training grids are.
+
+`load_classifier` makes the classifier a config names: a trained network
+(`model.inference.Classifier`) or, for `checkpoint=geometric`, the geometric baseline
+(`pipeline.geometric`).
 """
 
 from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from model.inference import BESIDE, Classifier
 from pipeline import checks
+from pipeline.geometric import GEOMETRIC, GeometricClassifier
 from pipeline.segmentation import estimate_normals, region_growing
 from shapes import CLASSES
 from shapes.kinds import OPEN_SET_CLASSES, OTHER
 
 UNKNOWN = "unknown"
+
+
+def load_classifier(checkpoint="default", rejector=BESIDE) -> Classifier | GeometricClassifier:
+    """The geometric baseline for `checkpoint=geometric`, else the trained network of the
+    checkpoint (`default`, a run folder or a checkpoint path) with its `rejector`."""
+    if str(checkpoint) == GEOMETRIC:
+        return GeometricClassifier(rejector)
+    return Classifier(checkpoint, rejector=rejector)
 
 
 @dataclass(frozen=True)

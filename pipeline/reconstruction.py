@@ -30,18 +30,20 @@ def initial_fits(kind: str, points: np.ndarray) -> list[Primitive]:
     return [Primitive(kind, *placement) for placement in placements]
 
 
-def fit_primitive(kind: str, points: np.ndarray, refine: bool = True) -> Fit:
-    """The best primitive of class `kind` for `points`, and its RMS residual."""
+def fit_primitive(kind: str, points: np.ndarray, refine: bool = True,
+                  max_nfev: int = 200) -> Fit:
+    """The best primitive of class `kind` for `points`, and its RMS residual; `max_nfev` bounds
+    the least-squares evaluations per first guess."""
     points = check_points(points)
     fits = []
     for guess in initial_fits(kind, points):
-        primitive = _refine(guess, points) if refine and len(points) >= 10 else guess
+        primitive = _refine(guess, points, max_nfev) if refine and len(points) >= 10 else guess
         residual = float(np.sqrt(np.mean(primitive.surface_distance(points) ** 2)))
         fits.append(Fit(primitive, residual))
     return min(fits, key=lambda fit: fit.residual)
 
 
-def _refine(primitive: Primitive, points: np.ndarray) -> Primitive:
+def _refine(primitive: Primitive, points: np.ndarray, max_nfev: int) -> Primitive:
     """Least squares on the surface distance over pose and size (robust to a few outliers)."""
     from scipy.optimize import least_squares
     from scipy.spatial.transform import Rotation
@@ -57,5 +59,5 @@ def _refine(primitive: Primitive, points: np.ndarray) -> Primitive:
     sizes = shape.free_sizes(primitive.dims)
     start = np.r_[np.zeros(6), np.log(np.maximum(sizes, 1e-9) / scale)]
     result = least_squares(lambda p: unpack(p).surface_distance(points) / scale, start,
-                           loss="soft_l1", f_scale=0.01, max_nfev=200)
+                           loss="soft_l1", f_scale=0.01, max_nfev=max_nfev)
     return unpack(result.x)

@@ -155,18 +155,14 @@ def diameters(centre, axis, radius, up) -> list[ContactPair]:
     return [(centre + np.outer([1, -1], d * radius), np.outer([1, -1], d)) for d in (first, second)]
 
 
-def axial_placements(points: np.ndarray, frame: InertiaFrame,
-                     apex_away: bool = False) -> list[Placement]:
+def axial_placements(frame: InertiaFrame) -> list[Placement]:
     """A solid of revolution along each of the three inertia axes (the major one for a long
-    shape, the minor one for a flat disc), its width from the other two extents. apex_away: +z
-    local points away from the centre of mass (a cone's apex)."""
+    shape, the minor one for a flat disc), its width from the other two extents."""
     guesses = []
     for along in range(3):
         axis = frame.axes[along]
         across = [frame.axes[i] for i in range(3) if i != along]
         diameter = max(frame.box_size[i] for i in range(3) if i != along)
-        if apex_away and np.mean((points - frame.box_centre) @ axis) > 0:
-            axis = -axis
         rotation = np.stack([across[0], np.cross(axis, across[0]), axis], axis=1)
         dims = np.maximum([diameter, diameter, frame.box_size[along]], 1e-6)
         guesses.append((dims, rotation, frame.box_centre))

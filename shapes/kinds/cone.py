@@ -37,7 +37,10 @@ class Cone(Kind):
         return np.minimum(lateral, base)
 
     def first_guesses(self, points, frame):
-        return axial_placements(points, frame, apex_away=True)
+        """Along each inertia axis, the apex at either end: in a partial view the centre of mass
+        does not tell which end it is."""
+        return [(dims, rotation * [1, sign, sign], centre)
+                for dims, rotation, centre in axial_placements(frame) for sign in (1, -1)]
 
     def free_sizes(self, dims):
         return dims[[0, 2]]

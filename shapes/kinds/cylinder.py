@@ -30,7 +30,7 @@ class Cylinder(Kind):
                                         np.abs(local[:, 2]) - half], 1))
 
     def first_guesses(self, points, frame):
-        return axial_placements(points, frame)
+        return axial_placements(frame)
 
     def free_sizes(self, dims):
         return dims[[0, 2]]
