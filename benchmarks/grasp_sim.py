@@ -8,10 +8,13 @@ the recovery bounding-box grasp of those points.
 
 An object the pipeline did not find (no cluster matches it at IoU >= 0.5, or the pipeline gave up
 on its scene) has no grasp proposed.
-Writes trials.csv (one row per object and method), table.md (success per method with its 95 %
-Wilson interval, per class, per pose, per failure reason; how well force closure on the true mesh
-predicts the outcome), strip.png (the final state of some of the pipeline's trials) and
-grasp_sim.json; prints the table and last `grasp_success=X oracle_success=Y random_success=Z n=K`.
+An object is graspable when the oracle finds a pair of its true shape within the gripper's opening;
+success rates are over the graspable objects, and for the others the table gives how often each
+method rightly proposed nothing. Writes trials.csv (one row per object and method), table.md
+(success per method with its 95 % Wilson interval, per class, per pose, per failure reason; how
+well force closure on the true mesh predicts the outcome), strip.png (the final state of some of
+the pipeline's trials) and grasp_sim.json; prints the table and last
+`grasp_success=X oracle_success=Y random_success=Z n=K` (n: graspable objects).
 """
 
 import sys
@@ -65,6 +68,7 @@ def scene_trials(scene: Scene, number: int, classifier, spec: PipelineSpec,
             "oracle": oracle_grasp(primitive, centre_of_mass(primitive.mesh()), spec.gripper),
             "random": random_antipodal(observed, cloud.viewpoint, rng, spec.gripper),
             "recovery": recovery_grasp(observed, spec.gripper) if len(observed) >= 4 else None}
+        graspable = proposals["oracle"] is not None
         for method, grasp in proposals.items():
             done = run_trial(scene.primitives, index, grasp, spec.gripper, trial)
             closure = None if grasp is None else check_grasp(grasp, primitive, trial.friction)
@@ -72,7 +76,8 @@ def scene_trials(scene: Scene, number: int, classifier, spec: PipelineSpec,
                 "scene": number, "object": index, "kind": primitive.kind,
                 "pose": scene.poses[index],
                 "size": round(float(primitive.dims.max()), 4), "observed": len(observed),
-                "found": item is not None, "predicted": item["class"] if item else "",
+                "graspable": graspable, "found": item is not None,
+                "predicted": item["class"] if item else "",
                 "method": method, "success": done.result.success,
                 "reason": done.result.reason or "", "rise": round(done.result.object_rise, 4),
                 "drift": round(done.result.drift, 4),
@@ -92,10 +97,11 @@ def _result_grasp(grasp: dict) -> Grasp:
 
 
 def rates(rows: list[dict], by: str | None = None) -> dict:
-    """Success rate with its 95 % Wilson interval per method (and per value of column `by`)."""
+    """Success rate with its 95 % Wilson interval per method (and per value of column `by`), over
+    the graspable objects."""
     out = {}
     for method in METHODS:
-        mine = [r for r in rows if r["method"] == method]
+        mine = [r for r in rows if r["method"] == method and r["graspable"]]
         groups = {None: mine} if by is None else {
             value: [r for r in mine if r[by] == value] for value in sorted({r[by] for r in mine})}
         for value, group in groups.items():
@@ -104,6 +110,17 @@ def rates(rows: list[dict], by: str | None = None) -> dict:
             key = method if by is None else (method, value)
             out[key] = {"n": len(group), "success": wins / len(group) if group else float("nan"),
                         "low": low, "high": high}
+    return out
+
+
+def declined(rows: list[dict]) -> dict:
+    """Per method, of the objects the gripper cannot hold (no pair of the true shape within its
+    opening), the fraction it proposed no grasp for (as it should)."""
+    out = {}
+    for method in METHODS:
+        mine = [r for r in rows if r["method"] == method and not r["graspable"]]
+        out[method] = {"n": len(mine), "declined": float(np.mean(
+            [r["reason"] == "no_grasp" for r in mine])) if mine else float("nan")}
     return out
 
 
@@ -123,7 +140,8 @@ def closure_agreement(rows: list[dict]) -> dict:
 def tables(rows: list[dict]) -> str:
     """The markdown tables of the run."""
     overall = rates(rows)
-    parts = ["Success per method (95 % Wilson interval):", markdown_table(
+    parts = ["Success per method over the graspable objects (95 % Wilson interval):",
+             markdown_table(
         ["method", "trials", "success", "95 % interval"],
         [[m, f["n"], f"{f['success']:.3f}", f"{f['low']:.3f}-{f['high']:.3f}"]
          for m, f in overall.items()])]
@@ -134,9 +152,15 @@ def tables(rows: list[dict]) -> str:
         parts += [f"Success per {column}:", markdown_table(
             [column, *METHODS], [[v, *(_cell(grouped.get((m, v))) for m in METHODS)]
                                  for v in values])]
-    reasons = [[reason, *(sum(r["reason"] == reason for r in rows if r["method"] == m)
-                          for m in METHODS)] for reason in REASONS]
-    parts += ["Failures per reason (trials):", markdown_table(["reason", *METHODS], reasons)]
+    reasons = [[reason, *(sum(r["reason"] == reason for r in rows
+                              if r["method"] == m and r["graspable"]) for m in METHODS)]
+               for reason in REASONS]
+    parts += ["Failures per reason (trials on graspable objects):",
+              markdown_table(["reason", *METHODS], reasons)]
+    beyond = declined(rows)
+    parts += ["Objects the gripper cannot hold (no pair of the true shape within its opening): "
+              f"{beyond['pipeline']['n']}; no grasp proposed for them: " + ", ".join(
+                  f"{m} {f['declined']:.2f}" for m, f in beyond.items() if f["n"])]
     agreement = closure_agreement(rows)
     parts += ["Force closure on the true mesh as a predictor of the simulated outcome "
               f"({agreement['n']} trials with a grasp, {agreement['closure']} closure): "
@@ -216,7 +240,7 @@ def main(config: DictConfig) -> None:
     write_json(run / "grasp_sim.json", {
         "checkpoint": str(config.checkpoint), "scenes": config.scenes, "seed": config.seed,
         "wall_s": wall, "trial": asdict(_spec(TrialSpec, config.trial, "trial")),
-        "success": {m: f for m, f in rates(rows).items()},
+        "success": rates(rows), "declined": declined(rows),
         "closure": closure_agreement(rows)})
     write_text(run / "table.md", f"{config.scenes} scenes, seed {config.seed}, "
                f"checkpoint={config.checkpoint} ({wall} s)\n\n{table}\n\n{summary_line(rows)}\n")

@@ -2,7 +2,7 @@
 
 Candidates follow the thesis (3.2.5), each kind giving its own (`Kind.contact_pairs`): a box or
 cylinder is gripped across a pair of opposite faces of its axis-aligned box (the pair along "up"
-is dropped: the jaws would press on the support), a cone across its base, a sphere across a
+is dropped: the jaws would press on the support), a cone across its flank, a sphere across a
 horizontal diameter; no pair closes within 30 degrees of "up" while another is left. Each pair
 slides over its faces (a box's) or along the axis (a cylinder's) until its line passes as near
 the centre of mass as the faces allow: an object of
@@ -16,7 +16,9 @@ direction is the one across the grasp line nearest to straight down (`approach_d
 (`pipeline.grasp_checks`) try when it fails: each pair slid over the surface in steps of half a
 pad (`slides`; only shifts that keep both contacts on the primitive), approached from above or
 level from either side (`approach_options`), and moved back along the approach until the palm
-clears the primitive (`within_reach`: a tall box is held near its top); all scored, best first.
+clears the primitive (`within_reach`: a tall box is held near its top); those whose pads would
+touch the support the object rests on (its lowest point) are left out (`clears_support`); all
+scored, best first.
 """
 
 from dataclasses import dataclass
@@ -29,6 +31,7 @@ from shapes.primitives import Primitive
 
 MAX_TILT_DEG = 30.0
 SLIDE_STEPS = 2  # each way, in half pads
+SUPPORT_CLEARANCE = 0.003  # m between the pads and the support the object rests on
 
 
 @dataclass(frozen=True)
@@ -152,6 +155,16 @@ def within_reach(primitive: Primitive, points: np.ndarray, approach: np.ndarray,
     return moved if on_surface(primitive, moved) else None
 
 
+def clears_support(points: np.ndarray, approach: np.ndarray, up, support: float,
+                   gripper: Gripper) -> bool:
+    """Whether both pads (squares of pad_size centred at the contacts, across the grasp line) stay
+    SUPPORT_CLEARANCE above `support`, the height along "up" of what the object rests on."""
+    up = np.asarray(up, float) / np.linalg.norm(up)
+    line = (points[1] - points[0]) / np.linalg.norm(points[1] - points[0])
+    below = gripper.pad_size / 2 * (abs(approach @ up) + abs(np.cross(line, approach) @ up))
+    return float(np.min(points @ up)) - below >= support + SUPPORT_CLEARANCE
+
+
 def on_surface(primitive: Primitive, points: np.ndarray) -> bool:
     return primitive.surface_distance(points).max() <= 1e-9 * max(float(primitive.dims.max()), 1)
 
@@ -160,11 +173,13 @@ def ranked_grasps(primitive: Primitive, up, mass_centre,
                   gripper: Gripper = Gripper()) -> list[Grasp]:
     """Every candidate pair, slid and approached each way, moved within the fingers' reach,
     scored; best first (ties keep the unshifted pair and the approach from above first)."""
+    support = float(np.min(primitive.mesh()[0] @ (np.asarray(up, float) / np.linalg.norm(up))))
     placed = [(reached, normals, approach)
               for points, normals in candidates(primitive, up, mass_centre)
               for shifted in slides(primitive, points, up, gripper.pad_size / 2)
               for approach in approach_options(shifted, up)
-              if (reached := within_reach(primitive, shifted, approach, gripper)) is not None]
+              if (reached := within_reach(primitive, shifted, approach, gripper)) is not None
+              and clears_support(reached, approach, up, support, gripper)]
     scores: dict[bytes, float] = {}  # the approaches of a pair share its score
     grasps = [Grasp(points, normals, float(np.linalg.norm(points[1] - points[0])),
                     scores.setdefault(points.tobytes() + normals.tobytes(),

@@ -6,6 +6,8 @@ import numpy as np
 
 from shapes.kinds.base import Kind, axial_placements, diameters, revolution_dims
 
+SLANT_LEVELS = (0.15, 0.3, 0.45)  # fractions of the height where the flank is gripped
+
 
 class Cone(Kind):
     name = "cone"
@@ -56,7 +58,18 @@ class Cone(Kind):
                 "half_angle_deg": float(np.degrees(np.arctan2(dims[0] / 2, dims[2])))}
 
     def contact_pairs(self, primitive, toward, up):
-        """Two diameters of the base."""
+        """Two diameters of the flank at each of SLANT_LEVELS of the height, with the flank's
+        normals (tilted toward the apex by the half-angle: only a cone slender enough for the
+        friction cone can be held across it). Above the base, so that the pads clear a support
+        it stands on."""
         axis = primitive.rotation[:, 2]
-        base = primitive.translation - axis * primitive.dims[2] / 2
-        return diameters(base, axis, primitive.dims[0] / 2, up)
+        radius, height = primitive.dims[0] / 2, primitive.dims[2]
+        base = primitive.translation - axis * height / 2
+        half_angle = math.atan2(radius, height)
+        pairs = []
+        for level in SLANT_LEVELS:
+            for points, radial in diameters(base + axis * level * height, axis,
+                                            radius * (1 - level), up):
+                normals = radial * math.cos(half_angle) + axis * math.sin(half_angle)
+                pairs.append((points, normals))
+        return pairs

@@ -40,6 +40,7 @@ def test_the_recovery_grasp_grips_the_points_box_across_a_level_side():
 
 def _row(method, success, closure, kind="cube"):
     return {"method": method, "success": success, "force_closure": closure, "kind": kind,
+            "graspable": True,
             "pose": "standing", "reason": "" if success else "slipped"}
 
 

@@ -1,6 +1,6 @@
 import numpy as np
 
-from pipeline.grasping import Gripper, best_grasp, candidates, score
+from pipeline.grasping import Gripper, best_grasp, candidates, ranked_grasps, score
 from shapes.primitives import Primitive
 
 UP = np.array([0.0, 0.0, 1.0])
@@ -30,10 +30,15 @@ def test_a_standing_cylinder_is_gripped_across_a_diameter():
     assert np.isclose(grasp.width, 0.08) and abs((grasp.points[1] - grasp.points[0]) @ UP) < 1e-9
 
 
-def test_a_cone_is_gripped_on_its_base_and_a_sphere_on_a_diameter():
+def test_a_cone_is_gripped_across_its_flank_above_the_table_and_a_sphere_on_a_diameter():
     cone = Primitive("cone", np.array([0.1, 0.1, 0.2]), np.eye(3), np.array([0, 0, 0.1]))
     grasp = best_grasp(cone, UP, np.array([0, 0, 0.05]))
-    assert np.allclose(grasp.points[:, 2], 0.0) and np.isclose(grasp.width, 0.1)
+    assert np.isclose(grasp.points[0, 2], grasp.points[1, 2])
+    assert grasp.points[0, 2] - Gripper().pad_size / 2 >= 0.003  # the pads clear the table
+    assert np.allclose(cone.surface_distance(grasp.points), 0, atol=1e-9)
+    half_angle = np.arctan(0.05 / 0.2)
+    assert np.allclose(grasp.normals @ UP, np.sin(half_angle))  # the flank's normals
+    assert 0 < grasp.score < 1  # off the line by the half-angle, within the friction cone
     ball = Primitive("sphere", np.full(3, 0.12), np.eye(3), np.array([0, 0, 0.06]))
     grasp = best_grasp(ball, UP, ball.translation)
     assert np.isclose(grasp.width, 0.12) and np.allclose(grasp.points[:, 2], 0.06)
@@ -73,3 +78,16 @@ def test_the_gripper_comes_down_across_a_level_grasp_line():
     grasp = best_grasp(_box([0.2, 0.06, 0.1], (0, 0, 0.05)), UP, np.array([0, 0, 0.05]))
     assert np.allclose(grasp.approach, -UP)
     assert abs(grasp.approach @ (grasp.points[1] - grasp.points[0])) < 1e-9
+
+
+def test_a_flat_cone_cannot_be_held_across_its_flank():
+    # Half-angle 63 degrees: far outside the friction cone (27 degrees at friction 0.5).
+    flat = Primitive("cone", np.array([0.12, 0.12, 0.03]), np.eye(3), np.array([0, 0, 0.015]))
+    assert best_grasp(flat, UP, np.array([0, 0, 0.008])) is None
+
+
+def test_no_pad_reaches_down_to_the_support():
+    lying = Primitive("cylinder", np.array([0.02, 0.02, 0.12]),
+                      np.array([[0, 0, 1], [0, 1, 0], [-1, 0, 0]], float), np.array([0, 0, 0.01]))
+    for grasp in ranked_grasps(lying, UP, lying.translation):
+        assert grasp.points[:, 2].min() - Gripper().pad_size / 2 >= 0.003 - 1e-9

@@ -86,10 +86,13 @@ def test_contact_pairs_are_opposite_points_of_the_surface(name):
         for contacts, normals in pairs:
             assert primitive.surface_distance(contacts).max() < 1e-6
             assert np.allclose(np.linalg.norm(normals, axis=1), 1)
-            assert np.allclose(normals[0], -normals[1])
-            # The outward normals point away from each other along the grasp line.
+            # Mirror images across the grasp line (opposite, but for a cone's flank tilted
+            # alike toward the apex), pointing away from each other along it.
             line = contacts[0] - contacts[1]
-            assert normals[0] @ line > 0
+            line /= np.linalg.norm(line)
+            along = normals @ line
+            assert np.isclose(along[0], -along[1]) and along[0] > 0
+            assert np.allclose(normals[0] - along[0] * line, normals[1] - along[1] * line)
 
 
 def test_parameters_name_each_class_in_its_own_terms():
