@@ -3,7 +3,8 @@
 Normals with their surface variation (PCL's curvature), Difference of Normals, Euclidean cluster
 extraction and region growing with PCL's semantics, the thesis' background test (a cluster whose
 normals are mostly aligned is the support surface), and the split of touching objects at concave
-creases (after Stein et al.'s LCCP, 2014).
+creases (after Stein et al.'s LCCP, 2014), and the join of an object's pieces that an object in
+front of it cut apart.
 """
 
 from dataclasses import dataclass
@@ -152,9 +153,13 @@ class SceneSpec:
     at most this are "smooth" (creases, such as where an object meets the table, are not).
     tolerance: Euclidean clustering distance. min_background: smallest support surface.
     aligned, aligned_deg: the thesis' background test. margin: objects start this far above the
-    support plane. min_object, max_object: object sizes kept (points). split: cut each cluster
-    at its concave creases (`split_concave`: touching and stacked objects) with the smooth patches'
-    smoothness_deg and curvature, and concave_deg, its tolerance.
+    support plane. min_height: a cluster whose top is lower than this above the plane is a
+    remnant of the support surface, not an object. min_object, max_object: object sizes kept
+    (points). split: cut each cluster at its concave creases (`split_concave`: touching and stacked
+    objects) with the smooth patches' smoothness_deg and curvature, and concave_deg, its tolerance.
+    occluded_gap, hidden: pieces of separate clusters closer than occluded_gap whose gap is, for at
+    least the fraction `hidden` of it, behind a third object seen from the sensor are one object
+    cut apart by that occluder (`join_occluded`).
     """
 
     normal_radius: float = 0.01
@@ -165,20 +170,25 @@ class SceneSpec:
     aligned: float = 0.8
     aligned_deg: float = 15.0
     margin: float = 0.01
+    min_height: float = 0.02
     min_object: int = 200
     max_object: int | None = None
     split: bool = True
     split_smoothness_deg: float = 10.0
     split_curvature: float = 0.05
     concave_deg: float = 10.0
+    occluded_gap: float = 0.15
+    hidden: float = 0.75
 
     def __post_init__(self):
-        for name in ("normal_radius", "don_radius", "tolerance", "split_curvature"):
+        for name in ("normal_radius", "don_radius", "tolerance", "split_curvature",
+                     "occluded_gap"):
             checks.positive(name, getattr(self, name))
         checks.ordered("normal_radius", self.normal_radius, "don_radius", self.don_radius,
                        strict=True)
         checks.non_negative("margin", self.margin)
-        for name in ("don_max", "aligned"):
+        checks.non_negative("min_height", self.min_height)
+        for name in ("don_max", "aligned", "hidden"):
             checks.fraction(name, getattr(self, name))
         for name in ("aligned_deg", "split_smoothness_deg", "concave_deg"):
             checks.angle(name, getattr(self, name))
@@ -202,7 +212,8 @@ def segment_scene(points: np.ndarray, spec: SceneSpec = SceneSpec(),
                   viewpoint=(0.0, 0.0, 0.0)) -> SceneSegments:
     """Difference of Normals, Euclidean clusters of the smooth points, the support surface as the
     largest cluster that passes the background test, and objects as the clusters of what lies
-    above its plane.
+    above its plane (fitted to it) and rises min_height above it, cut at concave creases, their
+    pieces that an occluder cut apart joined again.
     """
     normals = estimate_normals(points, spec.normal_radius, viewpoint, max_neighbours=40)
     large = estimate_normals(points, spec.don_radius, viewpoint, max_neighbours=200)
@@ -217,17 +228,128 @@ def segment_scene(points: np.ndarray, spec: SceneSpec = SceneSpec(),
     if background is None:
         raise InputError("no support surface: no smooth cluster has "
                          f">= {spec.aligned:.0%} aligned normals")
-    height = points @ up - np.median(points[background] @ up)
+    up, offset = support_plane(points[background], up, spec.margin)
+    height = points @ up - offset
     above = np.flatnonzero(height > spec.margin)
-    objects = [above[c] for c in euclidean_clusters(points[above], spec.tolerance,
-                                                     spec.min_object, spec.max_object)]
-    if spec.split:
-        objects = sorted((index[piece] for index in objects
-                          for piece in split_concave(points[index], normals.subset(index),
-                                                     spec.tolerance, spec.split_smoothness_deg,
-                                                     spec.split_curvature, spec.concave_deg,
-                                                     spec.min_object)), key=len, reverse=True)
-    return SceneSegments(normals, background, up, objects)
+    clusters = [above[c] for c in euclidean_clusters(points[above], spec.tolerance,
+                                                      spec.min_object, spec.max_object)]
+    clusters = [c for c in clusters if height[c].max() >= spec.min_height]
+    pieces = [[index[piece] for piece in split_concave(
+        points[index], normals.subset(index), spec.tolerance, spec.split_smoothness_deg,
+        spec.split_curvature, spec.concave_deg, spec.min_object)] if spec.split else [index]
+        for index in clusters]
+    objects = join_occluded(points, pieces, viewpoint, spec.tolerance, spec.occluded_gap,
+                            spec.hidden)
+    return SceneSegments(normals, background, up, sorted(objects, key=len, reverse=True))
+
+
+def support_plane(points: np.ndarray, up: np.ndarray, inlier: float,
+                  rounds: int = 3) -> tuple[np.ndarray, float]:
+    """The plane through the support surface's `points`: its unit normal (on `up`'s side) and
+    offset (normal . x on the plane), by least squares refitted `rounds` times on the points
+    within `inlier` of the last fit.
+
+    The normals' dominant direction alone tilts by about a degree on depth scans (the noise lies
+    along the view rays), which lifts a table's far side above any margin.
+    """
+    keep = np.ones(len(points), bool)
+    for _ in range(rounds):
+        centre = points[keep].mean(axis=0)
+        normal = np.linalg.svd(points[keep] - centre, full_matrices=False)[2][2]
+        normal = normal if normal @ up >= 0 else -normal
+        distance = (points - centre) @ normal
+        keep = np.abs(distance) <= inlier
+        if keep.sum() < 3:
+            break
+    return normal, float(centre @ normal)
+
+
+GAP_PAIRS = 5  # join_occluded: the closest point pairs across a gap that are tested...
+GAP_SAMPLES = 10  # ...at this many points each
+
+
+def join_occluded(points: np.ndarray, pieces: list[list[np.ndarray]], viewpoint,
+                  tolerance: float, occluded_gap: float, hidden: float) -> list[np.ndarray]:
+    """The pieces (indices into `points`, grouped by the cluster they were cut from), with those
+    of different clusters joined where an object in front of them cut one object apart.
+
+    Two pieces closer than `occluded_gap` are joined when the straight lines across their gap (at
+    its GAP_PAIRS narrowest places) lie, for at least the fraction `hidden` of their points,
+    behind a measured point of a third piece or of the table: the sensor could not see the gap, so
+    nothing says it is empty. A gap in the open (table seen through it), in a sensor's shadow
+    (no point in front) or behind one of the two pieces themselves keeps them apart.
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    from scipy.spatial import cKDTree
+
+    flat = [piece for group in pieces for piece in group]
+    cluster_of = np.repeat(np.arange(len(pieces)), [len(group) for group in pieces])
+    if len(flat) < 2:
+        return flat
+    cluster_of_point = np.full(len(points), -1)
+    for number, group in enumerate(pieces):
+        for index in group:
+            cluster_of_point[index] = number
+    view = _SensorView(points, viewpoint)
+    joined = []
+    for a in range(len(flat)):
+        tree = cKDTree(points[flat[a]])
+        for b in range(a + 1, len(flat)):
+            if cluster_of[a] == cluster_of[b]:
+                continue
+            gaps, nearest = tree.query(points[flat[b]], distance_upper_bound=occluded_gap)
+            if not np.isfinite(gaps).any():
+                continue
+            ends = np.argsort(gaps)[:GAP_PAIRS]
+            ends = ends[np.isfinite(gaps[ends])]
+            t = np.linspace(0, 1, GAP_SAMPLES + 2)[1:-1, None]
+            across = np.concatenate([points[flat[a][nearest[e]]] * (1 - t)
+                                     + points[flat[b][e]] * t for e in ends])
+            others = ~np.isin(cluster_of_point, cluster_of[[a, b]])
+            if view.behind(across, others, tolerance).mean() >= hidden:
+                joined.append((a, b))
+    if not joined:
+        return flat
+    a, b = np.array(joined).T
+    graph = coo_matrix((np.ones(len(a)), (a, b)), shape=(len(flat), len(flat)))
+    label = connected_components(graph, directed=False)[1]
+    return [np.concatenate([flat[p] for p in np.flatnonzero(label == group)])
+            for group in np.unique(label)]
+
+
+class _SensorView:
+    """The scene's points as the sensor saw them: their directions from the view point (on an
+    image plane facing the scene's centre) and their ranges."""
+
+    def __init__(self, points: np.ndarray, viewpoint):
+        from scipy.spatial import cKDTree
+
+        self.viewpoint = np.asarray(viewpoint, float)
+        axis = np.mean(points - self.viewpoint, axis=0)
+        axis /= np.linalg.norm(axis)
+        side = np.eye(3)[np.argmin(np.abs(axis))]
+        x = np.cross(side, axis)
+        x /= np.linalg.norm(x)
+        self.frame = np.array([x, np.cross(axis, x), axis])
+        self.ranges = np.linalg.norm(points - self.viewpoint, axis=1)
+        self.tree = cKDTree(self._directions(points))
+
+    def _directions(self, points: np.ndarray) -> np.ndarray:
+        local = (points - self.viewpoint) @ self.frame.T
+        return local[:, :2] / local[:, 2:]
+
+    def behind(self, points: np.ndarray, others: np.ndarray, tolerance: float) -> np.ndarray:
+        """Per point: a scene point where `others` is true lies more than `tolerance` in front of
+        it, within tolerance / 2 of its line of sight."""
+        ranges = np.linalg.norm(points - self.viewpoint, axis=1)
+        out = np.zeros(len(points), bool)
+        for number, (direction, distance) in enumerate(zip(self._directions(points), ranges,
+                                                           strict=True)):
+            near = np.array(self.tree.query_ball_point(direction, tolerance / 2 / distance), int)
+            near = near[others[near]]
+            out[number] = bool((self.ranges[near] < distance - tolerance).any())
+        return out
 
 
 SPLIT_NEIGHBOURS = 20  # region growing's neighbours for the smooth patches of split_concave

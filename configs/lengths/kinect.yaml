@@ -7,6 +7,8 @@ scene:
   don_radius: 0.04    # DoN's large scale: ~the smallest object's half size
   tolerance: 0.01     # Euclidean clustering: bridges a missing pixel, not a gap between objects
   margin: 0.01        # objects start this far above the support plane (its noise and bumps)
+  min_height: 0.02    # a cluster whose top is lower above the plane is a sliver of the table
+  occluded_gap: 0.15  # pieces this far apart, their gap hidden behind an occluder, are one object
   min_object: 200     # points: a 4 cm face at 4 mm
 parts:
   normal_radius: ${scene.normal_radius}  # region growing's normals: the scene's

@@ -8,6 +8,8 @@ scene:
   don_radius: 0.1
   tolerance: 0.025
   margin: 0.025
+  min_height: 0.05
+  occluded_gap: 0.375
   min_object: 200
   aligned_deg: 20.0   # sand ripples tilt the floor's normals more than a table's
 parts:

@@ -170,3 +170,73 @@ def test_split_concave_separates_boxes_side_by_side_and_keeps_convex_shapes_whol
     disc = _sphere(800, 1, (0, 0, 0))[:, :2] * 0.04
     can = np.concatenate([side, np.c_[disc, np.full(len(disc), 0.12)]])
     assert len(_split(can)) == 1
+
+
+def test_the_support_plane_is_fitted_to_the_table_not_to_its_normals():
+    from pipeline.segmentation import support_plane
+
+    rng = np.random.default_rng(1)
+    table = _plane(80, 1.0, z=0.7) + rng.normal(0, 1e-3, (6400, 3))
+    bump = _plane(20, 0.2, z=0.75)  # a lump the inlier rounds leave out
+    tilted = np.array([np.sin(np.radians(2)), 0, np.cos(np.radians(2))])
+    normal, offset = support_plane(np.concatenate([table, bump]), tilted, inlier=0.01)
+    assert np.degrees(np.arccos(normal[2])) < 0.2
+    assert offset == pytest.approx(0.7, abs=1e-3)
+    flipped, _ = support_plane(table, -tilted, inlier=0.01)
+    assert flipped[2] < -0.99  # on the side of the `up` given
+
+
+def _lying_can(centre, radius=0.035, length=0.12, spacing=0.004):
+    """The upper half of a can lying along x, its axis at height `radius`."""
+    angles = np.arange(0, np.pi, spacing / radius)
+    return np.array([(centre[0] + x, centre[1] + radius * np.cos(a), radius + radius * np.sin(a))
+                     for x in np.arange(-length / 2, length / 2, spacing) for a in angles])
+
+
+def test_a_sliver_of_the_table_is_no_object_but_small_and_flat_objects_are():
+    from pipeline.segmentation import SceneSpec, segment_scene
+
+    rng = np.random.default_rng(2)
+    table = _plane(250, 1.0) + rng.normal(0, 1e-3, (62500, 3))
+    sliver = _plane(60, 0.24, z=0.015)[:900]  # a strip 1.5 cm up: noise, a table's raised rim
+    sliver[:, 1] = sliver[:, 1] / 5 + 0.4
+    cube = _box_surface((-0.3, -0.3, 0.0), (-0.26, -0.26, 0.04))  # 4 cm
+    flat_box = _box_surface((0.05, -0.3, 0.0), (0.31, -0.02, 0.05))  # 26 x 28 x 5 cm
+    can = _lying_can((-0.2, 0.1))
+    at_border = _box_surface((0.38, 0.3, 0.0), (0.5, 0.42, 0.1))  # reaches the table's edge
+    objects = [cube, flat_box, can, at_border]
+    scene = np.concatenate([table, sliver, *objects])
+    segments = segment_scene(scene, SceneSpec(), viewpoint=(0, -1.2, 1.0))
+    assert len(segments.objects) == len(objects)
+    start = len(table) + len(sliver)
+    for points in objects:
+        expected = np.arange(start, start + len(points))
+        start += len(points)
+        assert max(len(np.intersect1d(o, expected)) / len(expected) for o in segments.objects) > 0.8
+    sliver_index = np.arange(len(table), len(table) + len(sliver))
+    assert not any(np.isin(o, sliver_index).any() for o in segments.objects)
+
+
+def _face(x0, x1, y, z1=0.1, spacing=0.004):
+    """A vertical face across the view (y fixed), from the table up to z1."""
+    return np.array([(x, y, z) for x in np.arange(x0, x1, spacing)
+                     for z in np.arange(0.0, z1, spacing)])
+
+
+def test_join_occluded_mends_an_object_cut_by_one_in_front_and_keeps_neighbours_apart():
+    from pipeline.segmentation import join_occluded
+
+    viewpoint = (0.0, 0.0, 0.3)
+    left, right = _face(-0.15, -0.045, 1.0), _face(0.045, 0.15, 1.0)  # a box behind...
+    post = _face(-0.03, 0.03, 0.8, z1=0.2)  # ...a post hiding the middle of its front face
+    points = np.concatenate([left, right, post])
+    index = np.split(np.arange(len(points)), np.cumsum([len(left), len(right)]))
+    joined = join_occluded(points, [[i] for i in index], viewpoint, 0.01, 0.15, 0.75)
+    assert sorted(map(len, joined)) == sorted([len(post), len(left) + len(right)])
+    # Without the post the gap lies in the open: two boxes side by side.
+    apart = join_occluded(points[:len(left) + len(right)], [[index[0]], [index[1]]], viewpoint,
+                          0.01, 0.15, 0.75)
+    assert len(apart) == 2
+    # Pieces of one cluster (cut at a crease: a stack) are left to the concave split.
+    assert len(join_occluded(points, [[index[0], index[1]], [index[2]]], viewpoint,
+                             0.01, 0.15, 0.75)) == 3
