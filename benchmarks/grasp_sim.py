@@ -77,6 +77,7 @@ def scene_trials(scene: Scene, number: int, classifier, spec: PipelineSpec,
                 "pose": scene.poses[index],
                 "size": round(float(primitive.dims.max()), 4), "observed": len(observed),
                 "graspable": graspable, "found": item is not None,
+                "declined": _declined(method, item, grasp),
                 "predicted": item["class"] if item else "",
                 "method": method, "success": done.result.success,
                 "reason": done.result.reason or "", "rise": round(done.result.object_rise, 4),
@@ -88,6 +89,13 @@ def scene_trials(scene: Scene, number: int, classifier, spec: PipelineSpec,
             if method == "pipeline" and grasp is not None:
                 shown.append(done)
     return rows, shown
+
+
+def _declined(method: str, item: dict | None, grasp: Grasp | None) -> str:
+    """Why the pipeline proposed no grasp: `not_found` (segmentation) or its scan checks' reason."""
+    if method != "pipeline" or grasp is not None:
+        return ""
+    return item["grasp_rejected"]["reason"] if item else "not_found"
 
 
 def _result_grasp(grasp: dict) -> Grasp:

@@ -74,7 +74,7 @@ class SceneSpec:
     box's tilt from upright; noise_models: each scene's scanner noise model is drawn from these
     (empty: the scanner's own); primitives: the objects' dimensions (its attitude fields are not
     used: `poses` is). The scanner sees the whole scene, so it may cast more rays across than when
-    it scans one shape.
+    it scans one shape: by default as many as a Kinect's pitch (1.6 mrad) gives over the table.
     """
 
     objects: int | tuple[int, int] = (1, 5)
@@ -91,7 +91,7 @@ class SceneSpec:
     noise_models: tuple[str, ...] = NOISE_MODELS
     primitives: PrimitiveSpec = field(default_factory=lambda: PrimitiveSpec(size=(0.03, 0.25)))
     scanner: ScannerSpec = field(default_factory=lambda: ScannerSpec(
-        distance=(0.8, 1.2), elevation=(35.0, 70.0), max_rays_across=500))
+        distance=(0.8, 1.2), elevation=(35.0, 70.0), max_rays_across=1000))
 
     def __post_init__(self):
         objects = (self.objects, self.objects) if isinstance(self.objects, int) else self.objects
@@ -127,7 +127,9 @@ class SceneSpec:
 # segmentation tests and the evaluation's generated scenes are measured on.
 APART = SceneSpec(objects=3, area=0.6, bumps=0.003, table_margin=0.0, views=4,
                   poses={"standing": 0.6, "lying": 0.4}, touching=0.0, noise_models=(),
-                  primitives=PrimitiveSpec(size=(0.06, 0.2)))
+                  primitives=PrimitiveSpec(size=(0.06, 0.2)),
+                  scanner=ScannerSpec(distance=(0.8, 1.2), elevation=(35.0, 70.0),
+                                      max_rays_across=500))
 
 
 @dataclass(frozen=True)
