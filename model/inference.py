@@ -3,7 +3,9 @@
 Training scores its validation and test splits with `predict`; the scene pipeline and the
 evaluation use `Classifier`, which loads a checkpoint with the voxelizer settings it was trained
 with and, where one is given or saved beside the checkpoint, its open-set rejector
-(model.openset). Nothing here depends on training code.
+(model.openset). A model that reads point sets (the checkpoint record's `input`) gets them made
+from the clouds with the same settings, and from an occupancy grid out of its occupied voxels'
+centres. Nothing here depends on training code.
 """
 
 from pathlib import Path
@@ -17,10 +19,13 @@ from model.openset import OTHER_INDEX, REJECTOR_FILE, Rejector
 from shapes import InputError
 from shapes.dataset import DATA_PACKAGES
 from shapes.dataset import versions as package_versions
+from shapes.pointsets import grid_point_set, point_set
 from shapes.voxelize import VoxelSpec, voxelize
 
 MODEL_PACKAGES = ("jax", "jaxlib", "flax", "optax", "orbax-checkpoint", *DATA_PACKAGES)
 BESIDE = "beside"  # the rejector saved in the checkpoint's folder, if there is one
+GRIDS = {"kind": "grids"}  # the input of checkpoints whose record does not name one
+SAMPLING_SEED = 0  # the point set of a cloud is drawn alike on every call
 
 
 def versions() -> dict:
@@ -83,6 +88,7 @@ class Classifier:
 
         self.model, self.record = load_classifier(checkpoint)
         self.voxel = VoxelSpec(**self.record["dataset"]["voxel"])
+        self.points = self.record.get("input", GRIDS).get("points")
         self.batch_size = batch_size
         self.temperature = temperature
         if rejector == BESIDE:
@@ -94,25 +100,40 @@ class Classifier:
 
     def __call__(self, clouds: list[np.ndarray]) -> Assessment:
         """Probabilities and acceptance of point clouds already in the "up" frame."""
-        return self.assess(np.stack([voxelize(points, self.voxel) for points in clouds]))
+        if self.points is None:
+            return self._assess(np.stack([voxelize(points, self.voxel) for points in clouds]))
+        return self._assess(np.stack([
+            point_set(points, self.points, self.voxel, np.random.default_rng(SAMPLING_SEED))
+            for points in clouds]))
 
     def grids(self, voxels: np.ndarray) -> np.ndarray:
         """Class probabilities of occupancy grids, softened by the temperature (softmax of the
         logits / T: 1 leaves them as trained, > 1 makes them less confident)."""
-        return self._soften(predict(self.model, voxels, self.batch_size))
+        return self._soften(predict(self.model, self._inputs(voxels), self.batch_size))
 
     def activations(self, voxels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Logits (N x classes) and penultimate features (N x features) of occupancy grids."""
-        _, logits, features = batched(activations_step, self.model, voxels, self.batch_size)
+        _, logits, features = batched(activations_step, self.model, self._inputs(voxels),
+                                      self.batch_size)
         return logits, features
 
     def assess(self, voxels: np.ndarray) -> Assessment:
         """Probabilities of occupancy grids (as `grids`) and the rejector's decision on each."""
-        probabilities, logits, features = batched(activations_step, self.model, voxels,
+        return self._assess(self._inputs(voxels))
+
+    def _inputs(self, voxels: np.ndarray) -> np.ndarray:
+        """What the model reads of occupancy grids: the grids, or their point sets."""
+        if self.points is None:
+            return voxels
+        return np.stack([grid_point_set(grid, self.points, np.random.default_rng(SAMPLING_SEED))
+                         for grid in voxels])
+
+    def _assess(self, inputs: np.ndarray) -> Assessment:
+        probabilities, logits, features = batched(activations_step, self.model, inputs,
                                                   self.batch_size)
         if self.rejector is None:
-            return Assessment(self._soften(probabilities), np.ones(len(voxels), bool),
-                              np.full(len(voxels), np.nan))
+            return Assessment(self._soften(probabilities), np.ones(len(inputs), bool),
+                              np.full(len(inputs), np.nan))
         scores = self.rejector.scores(logits, features)
         return Assessment(self._soften(probabilities), self.rejector.passes(scores), scores)
 

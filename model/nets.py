@@ -1,9 +1,11 @@
-"""The classifiers: the thesis' network (Table 2.1), VoxNet, a residual 3D CNN, a multi-view 2D CNN.
+"""The classifiers: the thesis' network (Table 2.1), VoxNet, a residual 3D CNN, a multi-view 2D CNN,
+and PointNet.
 
-Each takes occupancy grids (batch, s, s, s) of any dtype and returns class logits (softmax is in the
-loss); `features` returns the penultimate activations, the input of the last dense layer
-(`logits`), which open-set scores (model.openset) measure distances on. `ops` are the
-implementations of the 3D layers (see model.conv).
+Each takes occupancy grids (batch, s, s, s) of any dtype, or, where its `inputs` is "points",
+point sets (batch, n, 3: shapes.pointsets), and returns class logits (softmax is in the loss);
+`features` returns the penultimate activations, the input of the last dense layer (`logits`),
+which open-set scores (model.openset) measure distances on. `ops` are the implementations of the
+3D layers (see model.conv).
 """
 
 import math
@@ -24,6 +26,8 @@ def _grids(x) -> jnp.ndarray:
 
 class Net(nnx.Module):
     """A classifier whose last layer, the dense `logits`, reads its `features`."""
+
+    inputs = "grids"
 
     def features(self, x):
         raise NotImplementedError
@@ -166,3 +170,53 @@ class MultiViewNet(Net):
             h = nnx.max_pool(nnx.relu(conv(h)), (2, 2), (2, 2), padding="SAME")
         codes = nnx.relu(self.code(h.reshape(batch * 3, -1))).reshape(batch, -1)
         return self.drop(codes)
+
+
+class PointNet(Net):
+    """PointNet (Qi et al. 2017) without its T-nets: a per-point MLP shared by the points (with
+    batch norm), max-pooled over them into one code, and a dense head with dropout.
+
+    The input is in the grids' "up" frame already (shapes.pointsets), so no learned input
+    transform is needed; the max-pool makes the logits independent of the points' order.
+    `points` is the number of points per shape it is trained and run with.
+    """
+
+    inputs = "points"
+
+    def __init__(self, *, grid: int, num_classes: int, points: int = 1024,
+                 shared: Sequence[int] = (64, 64, 128, 1024), head: Sequence[int] = (512, 256),
+                 dropout: float = 0.3, ops: Ops = XLA, rngs: nnx.Rngs):
+        del grid, ops  # dense layers only
+        if not isinstance(points, int) or points < 1:
+            raise ValueError(f"points={points!r} must be an integer >= 1")
+        self.points = points
+        shared_widths, head_widths = [3, *shared], [shared[-1], *head]
+        self.shared = nnx.List([_DenseNorm(shared_widths[i], shared_widths[i + 1], rngs)
+                                for i in range(len(shared))])
+        self.head = nnx.List([_DenseNorm(head_widths[i], head_widths[i + 1], rngs)
+                              for i in range(len(head))])
+        self.drop = nnx.Dropout(dropout, rngs=rngs)
+        self.logits = nnx.Linear(head_widths[-1], num_classes, rngs=rngs)
+
+    def features(self, x):
+        x = jnp.asarray(x, jnp.float32)
+        if x.ndim != 3 or x.shape[1:] != (self.points, 3):
+            raise ValueError(f"pointnet takes (batch, {self.points}, 3) point sets, "
+                             f"got shape {x.shape}")
+        for layer in self.shared:
+            x = layer(x)
+        x = x.max(axis=1)
+        for layer in self.head:
+            x = layer(x)
+        return self.drop(x)
+
+
+class _DenseNorm(nnx.Module):
+    """Dense, batch norm over every axis but the features, ReLU."""
+
+    def __init__(self, features_in: int, features: int, rngs: nnx.Rngs):
+        self.dense = nnx.Linear(features_in, features, use_bias=False, rngs=rngs)
+        self.norm = nnx.BatchNorm(features, rngs=rngs)
+
+    def __call__(self, x):
+        return nnx.relu(self.norm(self.dense(x)))

@@ -22,15 +22,17 @@ import yaml
 from flax import nnx
 from jax.sharding import NamedSharding, PartitionSpec
 
-from model import build_model
+from model import build_model, point_count
 from model import checkpoint as ckpt
 from model.figures import confusion_figure
 from model.inference import predict, versions
 from model.metrics import score
 from shapes import CLASSES, InputError
 from shapes.atomic import write_json
-from shapes.dataset import SPLITS, DatasetSpec, load_split, write_dataset
+from shapes.dataset import SPLITS, DatasetSpec, load_points, load_split, write_dataset
 from shapes.kinds import OPEN_SET_CLASSES
+from shapes.pointsets import split_point_sets
+from shapes.voxelize import VoxelSpec
 
 DEFAULT_TARGET = 0.85
 OPTIMIZERS = ("adam", "adamw", "sgd")
@@ -54,26 +56,30 @@ EPOCH_TAGS = {"train_loss": "train/loss_epoch", "train_accuracy": "train/accurac
 
 
 def load_data(config: Mapping) -> tuple[dict, Path, tuple[str, ...]]:
-    """{split: (voxels, labels)} from config.data.dir, or from the dataset the config describes
+    """{split: (inputs, labels)} from config.data.dir, or from the dataset the config describes
     (generated once into config.data.cache, keyed by its content), its folder and class names:
-    the four primitives, and `other` when the dataset has negative shapes."""
-    data = config["data"]
+    the four primitives, and `other` when the dataset has negative shapes. The inputs are
+    occupancy grids, or point sets (shapes.pointsets) for a model that reads points."""
+    data, count = config["data"], point_count(config["model"])
     if data.get("dir"):
         folder = Path(data["dir"])
     else:
         spec = DatasetSpec.from_config(config)
         key = hashlib.sha256(yaml.safe_dump(spec.to_config()).encode()).hexdigest()[:16]
         folder = Path(data["cache"]) / key
-        if not (folder / "dataset.yaml").is_file():
+        if not (folder / "dataset.yaml").is_file() or (
+                count and not (folder / "train_points.npz").is_file()):
             print(f"generating the dataset into {folder}", flush=True)
-            write_dataset(spec, folder, workers=data.get("workers", 0))
+            write_dataset(spec, folder, "both" if count else "voxels",
+                          workers=data.get("workers", 0))
     splits, names = {}, set()
     for split in SPLITS:
-        voxels, labels, classes = load_split(folder, split)
+        inputs, labels, classes = (load_point_sets(folder, split, count) if count
+                                   else load_split(folder, split))
         if classes not in (CLASSES, OPEN_SET_CLASSES):
             raise InputError(f"{folder}/{split}.npz: classes {classes} are neither {CLASSES} "
                              f"nor {OPEN_SET_CLASSES}")
-        splits[split] = (voxels, labels)
+        splits[split] = (inputs, labels)
         names.add(classes)
     sizes = {v.shape[1] for v, _ in splits.values()}
     if len(sizes) != 1:
@@ -81,6 +87,23 @@ def load_data(config: Mapping) -> tuple[dict, Path, tuple[str, ...]]:
     if len(names) != 1:
         raise InputError(f"{folder}: the splits have different classes {sorted(names)}")
     return splits, folder, names.pop()
+
+
+def load_point_sets(folder: Path, split: str, count: int):
+    """The point sets (N x count x 3), labels and class names of a split written with points,
+    normalised by the dataset's voxelizer settings; set i of split k is drawn seeded by (k, i)."""
+    points, offsets, labels, classes = load_points(folder, split)
+    voxel = VoxelSpec(**yaml.safe_load((folder / "dataset.yaml").read_text())["voxel"])
+    return split_point_sets(points, offsets, count, voxel, SPLITS.index(split)), labels, classes
+
+
+def input_record(count: int | None, voxel: Mapping) -> dict:
+    """What a checkpoint's model reads: occupancy grids, or `count` points per shape normalised
+    as the voxelizer `voxel` grids them (shapes.pointsets)."""
+    if count is None:
+        return {"kind": "grids"}
+    return {"kind": "points", "points": count, "normalisation": dict(voxel),
+            "units": "half the grid's side, about the grid's centre"}
 
 
 def make_optimizer(config: Mapping, total_steps: int, steps_per_epoch: int):
@@ -132,16 +155,29 @@ def check_settings(section: str, config: Mapping, known: tuple, bounds: Mapping,
             raise InputError(f"{section}.{key}={config[key]} must be {words}")
 
 
-def augment(voxels: np.ndarray, rng: np.random.Generator, flip: bool, rotate: bool) -> np.ndarray:
-    """Label-keeping symmetries of a batch: mirror images and quarter turns about "up" (z)."""
-    out = voxels
+def augment(inputs: np.ndarray, rng: np.random.Generator, flip: bool, rotate: bool) -> np.ndarray:
+    """Label-keeping symmetries of a batch of grids (N x s x s x s) or point sets (N x n x 3):
+    mirror images and quarter turns about "up" (z)."""
+    points = inputs.ndim == 3
+    out = inputs
     if rotate:
-        turns = rng.integers(0, 4, len(voxels))
-        out = np.stack([np.rot90(v, k, axes=(0, 1)) for v, k in zip(out, turns, strict=True)])
+        turns = rng.integers(0, 4, len(inputs))
+        out = (_turn_points(out, turns) if points else
+               np.stack([np.rot90(v, k, axes=(0, 1)) for v, k in zip(out, turns, strict=True)]))
     if flip:
-        mirrored = rng.random(len(voxels)) < 0.5
-        out = np.where(mirrored[:, None, None, None], out[:, ::-1], out)
+        mirrored = rng.random(len(inputs)) < 0.5
+        out = (np.where(mirrored[:, None, None], out * np.array([-1, 1, 1], out.dtype), out)
+               if points else np.where(mirrored[:, None, None, None], out[:, ::-1], out))
     return np.ascontiguousarray(out)
+
+
+def _turn_points(points: np.ndarray, turns: np.ndarray) -> np.ndarray:
+    """Each point set turned by its number of quarter turns about z, as np.rot90 turns a grid's
+    x-y planes."""
+    cos, sin = np.array([1, 0, -1, 0])[turns], np.array([0, 1, 0, -1])[turns]
+    x, y = points[..., 0], points[..., 1]
+    return np.stack([cos[:, None] * x - sin[:, None] * y, sin[:, None] * x + cos[:, None] * y,
+                     points[..., 2]], axis=-1).astype(points.dtype)
 
 
 def loss_fn(model, voxels, labels):
@@ -250,7 +286,10 @@ def prepare(config: Mapping, workdir: Path) -> Run:
     if steps_per_epoch == 0:
         raise InputError(f"train.batch_size={batch_size} is larger than the training split "
                          f"({len(train_x)})")
-    seed, grid, model_cfg = int(config["seed"]), train_x.shape[1], dict(config["model"])
+    seed, model_cfg = int(config["seed"]), dict(config["model"])
+    dataset = yaml.safe_load((data_folder / "dataset.yaml").read_text())
+    count = point_count(model_cfg)
+    grid = dataset["voxel"]["size"] if count else train_x.shape[1]
     model = build_model(model_cfg, grid=grid, num_classes=len(classes),
                         rngs=nnx.Rngs(params=seed, dropout=seed + 1),
                         conv=config.get("conv", "auto"))
@@ -262,8 +301,8 @@ def prepare(config: Mapping, workdir: Path) -> Run:
     nnx.update((model, optimizer), jax.device_put(nnx.state((model, optimizer)),
                                                   NamedSharding(mesh, PartitionSpec())))
     record = {"model": model_cfg, "grid": grid, "classes": list(classes), "seed": seed,
-              "optim": dict(config["optim"]), "data": str(data_folder),
-              "dataset": yaml.safe_load((data_folder / "dataset.yaml").read_text())}
+              "optim": dict(config["optim"]), "data": str(data_folder), "dataset": dataset,
+              "input": input_record(count, dataset["voxel"])}
     run = Run(config, workdir, splits, model, optimizer, schedule,
               NamedSharding(mesh, PartitionSpec("batch")), record)
     if train_cfg.get("resume"):

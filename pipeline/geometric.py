@@ -23,6 +23,7 @@ from pipeline import checks
 from pipeline.reconstruction import fit_primitive
 from shapes import CLASSES, InputError
 from shapes.dataset import DatasetSpec
+from shapes.pointsets import voxel_centres
 from shapes.voxelize import VoxelSpec
 
 GEOMETRIC = "geometric"
@@ -67,14 +68,6 @@ def subsample(points: np.ndarray, spec: FitSpec) -> np.ndarray:
     if len(points) <= spec.points:
         return points
     return points[np.random.default_rng(spec.seed).choice(len(points), spec.points, replace=False)]
-
-
-def voxel_centres(grid: np.ndarray) -> np.ndarray:
-    """The centres of a grid's occupied voxels, in voxel units about the grid's centre."""
-    occupied = np.argwhere(grid)
-    if not len(occupied):
-        raise InputError("an occupancy grid is empty")
-    return occupied + 0.5 - np.array(grid.shape) / 2
 
 
 def record(spec: FitSpec) -> dict:

@@ -318,6 +318,33 @@ def load_split(folder, split: str) -> tuple[np.ndarray, np.ndarray, tuple[str, .
     return voxels, labels, classes
 
 
+def load_points(folder, split: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple[str, ...]]:
+    """points (all clouds' rows, float32), offsets (cloud i is rows offsets[i]:offsets[i+1]),
+    labels and class names of a split written with points (format points or both)."""
+    folder = Path(folder)
+    if not (folder / "dataset.yaml").is_file():
+        raise InputError(f"{folder} is not a complete dataset (no dataset.yaml)")
+    path = folder / f"{split}_points.npz"
+    if not path.is_file():
+        raise InputError(f"{folder} has no points ({path.name}): generate it with points, "
+                         f"python -m shapes.generate out={folder} format=both")
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            points, offsets = data["points"], data["offsets"]
+            labels, classes = data["labels"], tuple(data["classes"])
+    except (OSError, ValueError, KeyError) as error:
+        raise InputError(f"{path} is not a voxgrasp points file ({error})") from None
+    if points.ndim != 2 or points.shape[1] != 3:
+        raise InputError(f"{path}: points must be N x 3, got shape {points.shape}")
+    if (offsets.shape != (len(labels) + 1,) or offsets[0] != 0 or offsets[-1] != len(points)
+            or (np.diff(offsets) <= 0).any()):
+        raise InputError(f"{path}: offsets do not cut {len(points)} points into {len(labels)} "
+                         "non-empty clouds")
+    if len(labels) and (labels.min() < 0 or labels.max() >= len(classes)):
+        raise InputError(f"{path}: labels must lie in 0..{len(classes) - 1}")
+    return points, offsets, labels, classes
+
+
 DATA_PACKAGES = ("numpy", "scipy", "open3d-cpu", "open3d")
 
 

@@ -45,24 +45,28 @@ class VoxelSpec:
 
 def voxelize(points: np.ndarray, spec: VoxelSpec = VoxelSpec()) -> np.ndarray:
     """Occupancy grid of `points` (N x 3): uint8, spec.size^3, 1 where at least one point falls."""
+    index = np.floor(grid_offsets(points, spec) + spec.size / 2).astype(np.int64)
+    inside = np.all((index >= 0) & (index < spec.size), axis=1)
+    grid = np.zeros((spec.size,) * 3, dtype=np.uint8)
+    grid[tuple(index[inside].T)] = 1
+    return grid
+
+
+def grid_offsets(points: np.ndarray, spec: VoxelSpec = VoxelSpec()) -> np.ndarray:
+    """`points` (N x 3) in voxel units about the grid's centre: centred and scaled by `spec`."""
     points = check_points(points)
     if spec.center == "mass":
         center = points.mean(axis=0)
     else:
         center = (points.min(axis=0) + points.max(axis=0)) / 2
     offsets = points - center
-    half = spec.size / 2
     if spec.scale == "fit":
         reach = np.abs(offsets).max()
         # The farthest point lands just inside the grid's face instead of on the next voxel.
-        per_unit = half * (1 - 1e-6) / reach if reach > 0 else 1.0
+        per_unit = spec.size / 2 * (1 - 1e-6) / reach if reach > 0 else 1.0
     else:
         per_unit = spec.magnification
-    index = np.floor(offsets * per_unit + half).astype(np.int64)
-    inside = np.all((index >= 0) & (index < spec.size), axis=1)
-    grid = np.zeros((spec.size,) * 3, dtype=np.uint8)
-    grid[tuple(index[inside].T)] = 1
-    return grid
+    return offsets * per_unit
 
 
 def check_points(points) -> np.ndarray:
