@@ -24,6 +24,18 @@ def test_a_smoke_run_prints_its_results(tmp_path):
     assert (tmp_path / "run" / ".hydra" / "config.yaml").is_file()
 
 
+def test_a_pointnet_smoke_run_trains_on_the_generated_points(tmp_path):
+    result = _train(tmp_path, f"hydra.run.dir={tmp_path}/run", "model=pointnet",
+                    "model.points=64", "model.shared=[16,32]", "model.head=[16]")
+    assert result.returncode == 0, result.stderr
+    assert "test accuracy" in result.stdout
+    metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    assert metrics["epochs"] == 1 and metrics["train_samples_per_s"] > 0
+    [cache] = (tmp_path / "cache").iterdir()
+    assert (cache / "train_points.npz").is_file()
+    assert (tmp_path / "run" / "checkpoints" / "best").is_dir()
+
+
 def test_training_is_data_parallel_over_local_devices(tmp_path):
     env = os.environ | {"XLA_FLAGS": "--xla_force_host_platform_device_count=2"}
     result = _train(tmp_path, f"hydra.run.dir={tmp_path}/run", env=env)
@@ -35,7 +47,7 @@ def test_training_is_data_parallel_over_local_devices(tmp_path):
 
 
 @pytest.mark.parametrize(("overrides", "message"), [
-    (["model=pointnet"], "Could not find 'model/pointnet'"),
+    (["model=dgcnn"], "Could not find 'model/dgcnn'"),
     (["optim.name=rmsprop"], "error: unknown optimizer 'rmsprop'"),
     (["train.resume=true"], "error: train.resume: no checkpoint in"),
     (["data.dir=/nonexistent"], "error: /nonexistent is not a complete dataset"),

@@ -4,8 +4,10 @@ import numpy as np
 import pytest
 from flax import nnx
 
-from model import MODELS, build_model
+from model import MODELS, build_model, point_count
 from shapes import InputError
+
+GRID_MODELS = [name for name, model in MODELS.items() if model.inputs == "grids"]
 
 
 def _count(module) -> int:
@@ -20,7 +22,7 @@ def test_the_thesis_net_has_the_hand_counted_parameters():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", MODELS)
+@pytest.mark.parametrize("name", GRID_MODELS)
 def test_every_model_maps_grids_to_logits_and_learns(name):
     rngs = nnx.Rngs(params=0, dropout=1)
     model = build_model({"name": name}, grid=30, num_classes=4, rngs=rngs)
@@ -35,7 +37,7 @@ def test_every_model_maps_grids_to_logits_and_learns(name):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", MODELS)
+@pytest.mark.parametrize("name", GRID_MODELS)
 def test_logits_are_the_last_dense_layer_of_the_features(name):
     model = build_model({"name": name}, grid=30, num_classes=5, rngs=nnx.Rngs(0))
     model.eval()
@@ -48,16 +50,59 @@ def test_logits_are_the_last_dense_layer_of_the_features(name):
 @pytest.mark.slow
 @pytest.mark.parametrize("grid", [16, 32])
 def test_models_adapt_to_the_grid_size(grid):
-    for name in MODELS:
+    for name in GRID_MODELS:
         model = build_model({"name": name}, grid=grid, num_classes=4, rngs=nnx.Rngs(0))
         model.eval()
         assert model(jnp.zeros((2, grid, grid, grid))).shape == (2, 4)
 
 
 def test_the_registry_names_bad_models():
-    with pytest.raises(InputError, match="unknown model 'pointnet'"):
-        build_model({"name": "pointnet"}, grid=30, num_classes=4, rngs=nnx.Rngs(0))
+    with pytest.raises(InputError, match="unknown model 'dgcnn'"):
+        build_model({"name": "dgcnn"}, grid=30, num_classes=4, rngs=nnx.Rngs(0))
+    with pytest.raises(InputError, match=r"model pointnet: points=0 must be an integer >= 1"):
+        build_model({"name": "pointnet", "points": 0}, grid=30, num_classes=4, rngs=nnx.Rngs(0))
     with pytest.raises(InputError, match=r"model thesis: .*unexpected keyword argument 'depth'"):
         build_model({"name": "thesis", "depth": 3}, grid=30, num_classes=4, rngs=nnx.Rngs(0))
     with pytest.raises(InputError, match=r"model thesis: .*one more entry than pools"):
         build_model({"name": "thesis", "pools": [3]}, grid=30, num_classes=4, rngs=nnx.Rngs(0))
+
+
+def _point_sets(count: int, points: int = 256) -> jnp.ndarray:
+    return jnp.asarray(np.random.default_rng(2).uniform(-1, 1, (count, points, 3)), jnp.float32)
+
+
+def _pointnet(**params):
+    return build_model({"name": "pointnet", "points": 256, **params}, grid=30, num_classes=5,
+                       rngs=nnx.Rngs(params=0, dropout=1))
+
+
+def test_the_registry_builds_pointnet_and_says_it_reads_points():
+    assert point_count({"name": "pointnet"}) == 1024  # the class's default
+    assert point_count({"name": "pointnet", "points": 256}) == 256
+    assert point_count({"name": "thesis"}) is None
+    model = _pointnet(shared=[16, 32], head=[24])
+    model.eval()
+    sets = _point_sets(3)
+    features = model.features(sets)
+    assert features.shape == (3, 24) and model(sets).shape == (3, 5)
+    assert np.array_equal(model(sets), model.logits(features))
+    with pytest.raises(ValueError, match=r"takes \(batch, 256, 3\) point sets"):
+        model(jnp.zeros((2, 30, 30, 30)))
+
+
+def test_pointnet_logits_do_not_depend_on_the_points_order():
+    model = _pointnet(shared=[16, 32, 64], head=[32])
+    model.eval()
+    sets = _point_sets(4)
+    order = np.random.default_rng(3).permutation(sets.shape[1])
+    np.testing.assert_allclose(model(sets[:, order]), model(sets), rtol=1e-5, atol=1e-6)
+    # but they do depend on where the points are
+    assert not np.allclose(model(sets * jnp.array([1, 1, 0.2])), model(sets))
+
+
+def test_pointnet_learns_from_every_layer():
+    model = _pointnet(shared=[16, 32], head=[24])
+    model.train()
+    grads = nnx.grad(lambda m: m(_point_sets(4)).sum())(model)
+    norms = [float(jnp.abs(g).sum()) for g in jax.tree.leaves(grads)]
+    assert all(np.isfinite(norms)) and sum(n > 0 for n in norms) > len(norms) // 2

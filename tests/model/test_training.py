@@ -1,3 +1,4 @@
+import itertools
 import json
 import os
 import shutil
@@ -35,6 +36,21 @@ def test_augmentations_are_symmetries_of_the_square_about_up():
         assert before.sum(axis=(0, 1)).tolist() == after.sum(axis=(0, 1)).tolist()
     assert not np.array_equal(out, voxels)
     assert np.array_equal(augment(voxels, rng, flip=False, rotate=False), voxels)
+
+
+def test_point_set_augmentations_are_the_grids_symmetries():
+    from shapes.voxelize import VoxelSpec, voxelize
+
+    rng = np.random.default_rng(4)
+    sets = rng.normal(0, 1, (16, 40, 3)).astype(np.float32)
+    sets -= sets.mean(axis=1, keepdims=True)  # the voxelizer centres grids on the mass
+    spec = VoxelSpec(size=10)
+    turned = augment(sets, np.random.default_rng(5), flip=True, rotate=True)
+    grids = augment(np.stack([voxelize(s, spec) for s in sets]), np.random.default_rng(5),
+                    flip=True, rotate=True)
+    assert np.array_equal(np.stack([voxelize(s, spec) for s in turned]), grids)
+    assert np.array_equal(turned[..., 2], sets[..., 2])  # up stays up
+    assert not np.array_equal(turned, sets)
 
 
 def test_score_counts_the_confusion_matrix():
@@ -144,6 +160,41 @@ def test_bad_runs_are_named_and_leave_the_run_folder_alone(tmp_path):
     with pytest.raises(InputError, match=r"train.batch_size=100 is larger than the training"):
         train_and_evaluate(smoke_config(tmp_path, "train.batch_size=100"), tmp_path / "run")
     assert sorted(p.name for p in (tmp_path / "run").rglob("*")) == before
+
+
+POINTNET = ("model=pointnet", "model.points=64", "model.shared=[16,32]", "model.head=[16]")
+
+
+@pytest.mark.slow
+def test_a_pointnet_run_trains_on_points_and_its_checkpoint_classifies_clouds(tmp_path):
+    from model.inference import Classifier
+    from shapes.dataset import load_points
+
+    metrics = train_and_evaluate(smoke_config(tmp_path, *POINTNET), tmp_path / "run")
+    assert metrics["epochs"] == 1 and np.array(metrics["confusion"]).sum() == 32
+    record = ckpt.read_record(tmp_path / "run" / "checkpoints" / "best")
+    assert record["input"] == {"kind": "points", "points": 64,
+                               "normalisation": record["dataset"]["voxel"],
+                               "units": "half the grid's side, about the grid's centre"}
+    [data] = (tmp_path / "cache").iterdir()
+    points, offsets, _, _ = load_points(data, "test")
+    clouds = [points[start:stop] for start, stop in itertools.pairwise(offsets)]
+    classifier = Classifier(tmp_path / "run", rejector=None)
+    assessment = classifier(clouds[:5])
+    assert assessment.probabilities.shape == (5, 4)
+    np.testing.assert_allclose(assessment.probabilities.sum(axis=1), 1, rtol=1e-5)
+    voxels = np.load(data / "test.npz")["voxels"][:5]
+    assert classifier.grids(voxels).shape == (5, 4)
+    assert classifier.activations(voxels)[1].shape == (5, 16)
+
+
+def test_a_point_model_names_a_dataset_without_points(tmp_path):
+    _dataset(tmp_path / "data", np.zeros((8, 30, 30, 30), np.uint8), np.zeros(8, int))
+    with pytest.raises(InputError, match=r"has no points \(train_points\.npz\): generate it "
+                                         r"with points, python -m shapes\.generate out=.* "
+                                         r"format=both"):
+        train_and_evaluate(smoke_config(tmp_path, f"data.dir={tmp_path}/data", *POINTNET),
+                           tmp_path / "run")
 
 
 def _dataset(folder, voxels, labels):
