@@ -212,11 +212,15 @@ class PointNet(Net):
 
 
 class _DenseNorm(nnx.Module):
-    """Dense, batch norm over every axis but the features, ReLU."""
+    """Dense, batch norm over every axis but the features, ReLU.
+
+    The running statistics decay by 0.9 a step, not Flax's 0.99: with 0.99 they still lean on
+    their initial values after the few hundred steps of a short run, and evaluation (which uses
+    them) scores far below training."""
 
     def __init__(self, features_in: int, features: int, rngs: nnx.Rngs):
         self.dense = nnx.Linear(features_in, features, use_bias=False, rngs=rngs)
-        self.norm = nnx.BatchNorm(features, rngs=rngs)
+        self.norm = nnx.BatchNorm(features, momentum=0.9, rngs=rngs)
 
     def __call__(self, x):
         return nnx.relu(self.norm(self.dense(x)))
