@@ -2,8 +2,9 @@
 
     python -m benchmarks.throughput model=thesis batch=64 [conv=folded] [steps=10]
 
-The batches are generated partial views (their sparsity matters to the sparse first layer). The
-last line is `train_samples_per_s=X infer_samples_per_s=Y`.
+The batches are generated partial views (their sparsity matters to the sparse first layer), or
+their point sets for a model of points (model=pointnet). The last line is
+`train_samples_per_s=X infer_samples_per_s=Y`.
 """
 
 import time
@@ -14,10 +15,11 @@ import numpy as np
 from flax import nnx
 from omegaconf import DictConfig, OmegaConf
 
-from model import build_model
+from model import build_model, point_count
 from model.inference import predict_step
 from model.training import make_optimizer, train_step
 from shapes.dataset import DatasetSpec, generate
+from shapes.pointsets import split_point_sets
 from shapes.voxelize import VoxelSpec
 
 
@@ -25,8 +27,12 @@ from shapes.voxelize import VoxelSpec
 def main(config: DictConfig) -> None:
     batch = int(config.batch)
     spec = DatasetSpec(seed=0, splits={"train": batch}, voxel=VoxelSpec(size=int(config.grid)))
-    split = generate(spec, workers=1)["train"]
-    voxels, labels = jax.device_put(split.voxels), jax.device_put(split.labels)
+    count = point_count(config.model)
+    split = generate(spec, workers=1, points=count is not None)["train"]
+    inputs = split.voxels if count is None else split_point_sets(
+        np.concatenate(split.points), np.cumsum([0, *map(len, split.points)]), count, spec.voxel,
+        seed=0)
+    voxels, labels = jax.device_put(inputs), jax.device_put(split.labels)
     model = build_model(OmegaConf.to_container(config.model), grid=int(config.grid),
                         num_classes=4, rngs=nnx.Rngs(0), conv=config.conv)
     optimizer = nnx.Optimizer(model, make_optimizer(config.optim, 1000, 10)[0], wrt=nnx.Param)

@@ -66,9 +66,10 @@ def load_data(config: Mapping) -> tuple[dict, Path, tuple[str, ...]]:
     else:
         spec = DatasetSpec.from_config(config)
         key = hashlib.sha256(yaml.safe_dump(spec.to_config()).encode()).hexdigest()[:16]
-        folder = Path(data["cache"]) / key
-        if not (folder / "dataset.yaml").is_file() or (
-                count and not (folder / "train_points.npz").is_file()):
+        # Point models get a folder of their own (with voxels too), so a sweep's jobs never
+        # rewrite a folder another job reads.
+        folder = Path(data["cache"]) / (f"{key}-points" if count else key)
+        if not (folder / "dataset.yaml").is_file():
             print(f"generating the dataset into {folder}", flush=True)
             write_dataset(spec, folder, "both" if count else "voxels",
                           workers=data.get("workers", 0))
