@@ -33,13 +33,17 @@ def point_count(config: Mapping) -> int | None:
     model = model_class(config)
     if model.inputs != "points":
         return None
-    return config.get("points", inspect.signature(model.__init__).parameters["points"].default)
+    count = config.get("points", inspect.signature(model.__init__).parameters["points"].default)
+    if isinstance(count, bool) or not isinstance(count, int) or count < 1:
+        raise InputError(f"model {config['name']}: points={count!r} must be an integer >= 1")
+    return count
 
 
 def build_model(config: Mapping, *, grid: int, num_classes: int, rngs: nnx.Rngs,
                 conv: str = "auto") -> nnx.Module:
     """The model named by config["name"], with the rest of `config` as its hyper-parameters."""
     model = model_class(config)
+    point_count(config)  # a bad number of points is named before anything is built
     config = dict(config)
     name = config.pop("name")
     try:

@@ -187,8 +187,6 @@ class PointNet(Net):
                  shared: Sequence[int] = (64, 64, 128, 1024), head: Sequence[int] = (512, 256),
                  dropout: float = 0.3, ops: Ops = XLA, rngs: nnx.Rngs):
         del grid, ops  # dense layers only
-        if not isinstance(points, int) or points < 1:
-            raise ValueError(f"points={points!r} must be an integer >= 1")
         self.points = points
         shared_widths, head_widths = [3, *shared], [shared[-1], *head]
         self.shared = nnx.List([_DenseNorm(shared_widths[i], shared_widths[i + 1], rngs)

@@ -61,6 +61,8 @@ def test_the_registry_names_bad_models():
         build_model({"name": "dgcnn"}, grid=30, num_classes=4, rngs=nnx.Rngs(0))
     with pytest.raises(InputError, match=r"model pointnet: points=0 must be an integer >= 1"):
         build_model({"name": "pointnet", "points": 0}, grid=30, num_classes=4, rngs=nnx.Rngs(0))
+    with pytest.raises(InputError, match=r"model pointnet: points='many' must be an integer"):
+        point_count({"name": "pointnet", "points": "many"})
     with pytest.raises(InputError, match=r"model thesis: .*unexpected keyword argument 'depth'"):
         build_model({"name": "thesis", "depth": 3}, grid=30, num_classes=4, rngs=nnx.Rngs(0))
     with pytest.raises(InputError, match=r"model thesis: .*one more entry than pools"):
