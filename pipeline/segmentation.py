@@ -153,10 +153,13 @@ class SceneSpec:
     at most this are "smooth" (creases, such as where an object meets the table, are not).
     tolerance: Euclidean clustering distance. min_background: smallest support surface.
     aligned, aligned_deg: the thesis' background test. margin: objects start this far above the
-    support plane. min_height: a cluster whose top is lower than this above the plane is a
-    remnant of the support surface, not an object. min_object, max_object: object sizes kept
-    (points). split: cut each cluster at its concave creases (`split_concave`: touching and stacked
-    objects) with the smooth patches' smoothness_deg and curvature, and concave_deg, its tolerance.
+    support plane. min_height: a cluster or piece whose top is lower than this above the plane is
+    a remnant of the support surface, not an object. min_object, max_object: cluster sizes kept
+    (points; min_object a few square centimetres of the smallest object seen, the grid's cells, so
+    that min_height, not the count, rules out small slivers). split: cut each cluster at its
+    concave creases (`split_concave`: touching and stacked objects) with the smooth patches'
+    smoothness_deg and curvature, and concave_deg, its tolerance; pieces smaller than min_piece
+    (points) stay with their neighbour (a face that a crease cut off an object is no object).
     occluded_gap, hidden: pieces of separate clusters closer than occluded_gap whose gap is, for at
     least the fraction `hidden` of it, behind a third object seen from the sensor are one object
     cut apart by that occluder (`join_occluded`).
@@ -171,9 +174,10 @@ class SceneSpec:
     aligned_deg: float = 15.0
     margin: float = 0.01
     min_height: float = 0.02
-    min_object: int = 200
+    min_object: int = 50
     max_object: int | None = None
     split: bool = True
+    min_piece: int = 200
     split_smoothness_deg: float = 10.0
     split_curvature: float = 0.05
     concave_deg: float = 10.0
@@ -194,6 +198,7 @@ class SceneSpec:
             checks.angle(name, getattr(self, name))
         checks.count("min_background", self.min_background)
         checks.count("min_object", self.min_object)
+        checks.count("min_piece", self.min_piece)
         if self.max_object is not None:
             checks.count("max_object", self.max_object)
             checks.ordered("min_object", self.min_object, "max_object", self.max_object)
@@ -212,8 +217,8 @@ def segment_scene(points: np.ndarray, spec: SceneSpec = SceneSpec(),
                   viewpoint=(0.0, 0.0, 0.0)) -> SceneSegments:
     """Difference of Normals, Euclidean clusters of the smooth points, the support surface as the
     largest cluster that passes the background test, and objects as the clusters of what lies
-    above its plane (fitted to it) and rises min_height above it, cut at concave creases, their
-    pieces that an occluder cut apart joined again.
+    above its plane (fitted to it), cut at concave creases, the pieces that rise min_height above
+    it kept and those that an occluder cut apart joined again.
     """
     normals = estimate_normals(points, spec.normal_radius, viewpoint, max_neighbours=40)
     large = estimate_normals(points, spec.don_radius, viewpoint, max_neighbours=200)
@@ -233,11 +238,12 @@ def segment_scene(points: np.ndarray, spec: SceneSpec = SceneSpec(),
     above = np.flatnonzero(height > spec.margin)
     clusters = [above[c] for c in euclidean_clusters(points[above], spec.tolerance,
                                                       spec.min_object, spec.max_object)]
-    clusters = [c for c in clusters if height[c].max() >= spec.min_height]
     pieces = [[index[piece] for piece in split_concave(
         points[index], normals.subset(index), spec.tolerance, spec.split_smoothness_deg,
-        spec.split_curvature, spec.concave_deg, spec.min_object)] if spec.split else [index]
+        spec.split_curvature, spec.concave_deg, spec.min_piece)] if spec.split else [index]
         for index in clusters]
+    pieces = [[piece for piece in group if height[piece].max() >= spec.min_height]
+              for group in pieces]
     objects = join_occluded(points, pieces, viewpoint, spec.tolerance, spec.occluded_gap,
                             spec.hidden)
     return SceneSegments(normals, background, up, sorted(objects, key=len, reverse=True))
@@ -277,10 +283,10 @@ def join_occluded(points: np.ndarray, pieces: list[list[np.ndarray]], viewpoint,
     its GAP_PAIRS narrowest places) lie, for at least the fraction `hidden` of their points,
     behind a measured point of a third piece or of the table: the sensor could not see the gap, so
     nothing says it is empty. A gap in the open (table seen through it), in a sensor's shadow
-    (no point in front) or behind one of the two pieces themselves keeps them apart.
+    (no point in front) or behind one of the two pieces themselves keeps them apart. Joins go
+    narrowest gap first, each piece in one join at most: an occluder cuts an object in two, and a
+    piece seen between two objects is no bridge that makes them one.
     """
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
     from scipy.spatial import cKDTree
 
     flat = [piece for group in pieces for piece in group]
@@ -308,14 +314,19 @@ def join_occluded(points: np.ndarray, pieces: list[list[np.ndarray]], viewpoint,
                                      + points[flat[b][e]] * t for e in ends])
             others = ~np.isin(cluster_of_point, cluster_of[[a, b]])
             if view.behind(across, others, tolerance).mean() >= hidden:
-                joined.append((a, b))
-    if not joined:
-        return flat
-    a, b = np.array(joined).T
-    graph = coo_matrix((np.ones(len(a)), (a, b)), shape=(len(flat), len(flat)))
-    label = connected_components(graph, directed=False)[1]
-    return [np.concatenate([flat[p] for p in np.flatnonzero(label == group)])
-            for group in np.unique(label)]
+                joined.append((gaps[ends[0]], a, b))
+    return _join_pairs(flat, sorted(joined))
+
+
+def _join_pairs(flat: list[np.ndarray], joins: list[tuple]) -> list[np.ndarray]:
+    """The pieces `flat` joined in pairs along `joins` (gap, a, b), in their order, each piece in
+    one pair at most."""
+    partner = {}
+    for _, a, b in joins:
+        if a not in partner and b not in partner:
+            partner[a], partner[b] = b, a
+    return [np.concatenate([flat[p], flat[partner[p]]]) if p in partner else flat[p]
+            for p in range(len(flat)) if partner.get(p, p) >= p]
 
 
 class _SensorView:

@@ -201,10 +201,11 @@ def test_a_sliver_of_the_table_is_no_object_but_small_and_flat_objects_are():
     sliver = _plane(60, 0.24, z=0.015)[:900]  # a strip 1.5 cm up: noise, a table's raised rim
     sliver[:, 1] = sliver[:, 1] / 5 + 0.4
     cube = _box_surface((-0.3, -0.3, 0.0), (-0.26, -0.26, 0.04))  # 4 cm
+    dice = _box_surface((0.3, 0.0, 0.0), (0.33, 0.03, 0.03), spacing=0.005)  # 3 cm: 147 points
     flat_box = _box_surface((0.05, -0.3, 0.0), (0.31, -0.02, 0.05))  # 26 x 28 x 5 cm
     can = _lying_can((-0.2, 0.1))
     at_border = _box_surface((0.38, 0.3, 0.0), (0.5, 0.42, 0.1))  # reaches the table's edge
-    objects = [cube, flat_box, can, at_border]
+    objects = [cube, dice, flat_box, can, at_border]
     scene = np.concatenate([table, sliver, *objects])
     segments = segment_scene(scene, SceneSpec(), viewpoint=(0, -1.2, 1.0))
     assert len(segments.objects) == len(objects)
@@ -212,7 +213,8 @@ def test_a_sliver_of_the_table_is_no_object_but_small_and_flat_objects_are():
     for points in objects:
         expected = np.arange(start, start + len(points))
         start += len(points)
-        assert max(len(np.intersect1d(o, expected)) / len(expected) for o in segments.objects) > 0.8
+        # The margin takes each object's lowest centimetre: 29 % of the dice.
+        assert max(len(np.intersect1d(o, expected)) / len(expected) for o in segments.objects) > 0.7
     sliver_index = np.arange(len(table), len(table) + len(sliver))
     assert not any(np.isin(o, sliver_index).any() for o in segments.objects)
 
@@ -240,3 +242,12 @@ def test_join_occluded_mends_an_object_cut_by_one_in_front_and_keeps_neighbours_
     # Pieces of one cluster (cut at a crease: a stack) are left to the concave split.
     assert len(join_occluded(points, [[index[0], index[1]], [index[2]]], viewpoint,
                              0.01, 0.15, 0.75)) == 3
+
+
+def test_occluded_pieces_join_in_pairs_narrowest_first():
+    from pipeline.segmentation import _join_pairs
+
+    pieces = [np.array([0]), np.array([1]), np.array([2]), np.array([3])]
+    # A small piece (2) seen between two whole objects (0, 1) joins the nearer only.
+    joined = _join_pairs(pieces, [(0.02, 1, 2), (0.05, 0, 2), (0.07, 0, 3)])
+    assert sorted(sorted(p.tolist()) for p in joined) == [[0, 3], [1, 2]]

@@ -23,7 +23,7 @@ def test_pipeline_parameters_are_checked_by_name():
     ("scene.aligned=1.5", "scene.aligned must lie in [0, 1], got 1.5"),
     ("scene.aligned_deg=0", "scene.aligned_deg must lie in (0, 90] degrees, got 0"),
     ("scene.min_object=0", "scene.min_object must be >= 1, got 0"),
-    ("scene.max_object=10", "scene.min_object must be <= max_object (10), got 200"),
+    ("scene.max_object=10", "scene.min_object must be <= max_object (10), got 50"),
     ("scene.split=maybe", "scene.split must be true or false, got 'maybe'"),
     ("parts.neighbours=2.5", "parts.neighbours must be an integer, got 2.5"),
     ("parts.confidence=-0.1", "parts.confidence must lie in [0, 1], got -0.1"),
