@@ -65,7 +65,8 @@ def scene_trials(scene: Scene, number: int, classifier, spec: PipelineSpec,
         item = result["objects"][matched[index]] if matched[index] >= 0 else None
         proposals = {
             "pipeline": _result_grasp(item["grasp"]) if item and item["grasp"] else None,
-            "oracle": oracle_grasp(primitive, centre_of_mass(primitive.mesh()), spec.gripper),
+            "oracle": oracle_grasp(scene.primitives, index, centre_of_mass(primitive.mesh()),
+                                   spec.gripper, spec.grasp_checks),
             "random": random_antipodal(observed, cloud.viewpoint, rng, spec.gripper),
             "recovery": recovery_grasp(observed, spec.gripper) if len(observed) >= 4 else None}
         graspable = proposals["oracle"] is not None
@@ -80,7 +81,9 @@ def scene_trials(scene: Scene, number: int, classifier, spec: PipelineSpec,
                 "declined": _declined(method, item, grasp),
                 "predicted": item["class"] if item else "",
                 "method": method, "success": done.result.success,
-                "reason": done.result.reason or "", "rise": round(done.result.object_rise, 4),
+                "reason": done.result.reason or "",
+                "collided_with": done.result.collided_with,
+                "rise": round(done.result.object_rise, 4),
                 "drift": round(done.result.drift, 4),
                 "width": "" if grasp is None else round(grasp.width, 4),
                 "force_closure": "" if closure is None else closure.force_closure,

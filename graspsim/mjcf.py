@@ -25,7 +25,6 @@ TABLE = "table"
 PALM = "palm"
 WRIST = "wrist"  # the mocap target the palm is welded to
 FINGERS = ("finger0", "finger1")
-PALM_HEIGHT = 0.02
 FINGER_MASS = 0.05
 SERVO_SATURATION = 0.002  # m short of a closed grip at which the servo presses with full force
 CLOSING_SPEED = 0.1  # m/s of each finger under the full force: the joints' damping sets it
@@ -100,6 +99,7 @@ def _object_body(index: int, mesh, density: float) -> str:
 def _gripper_body(gripper: Gripper, physics: Physics) -> str:
     half_open = gripper.max_width / 2
     t, pad, length = gripper.finger_thickness, gripper.pad_size, gripper.finger_length
+    palm = gripper.palm_thickness
     link = length - pad
     # The pads set the friction of every finger contact (priority), with torsional friction over
     # a patch of a quarter pad (condim 4: soft contacts, as in Nguyen's two-finger closure).
@@ -119,8 +119,8 @@ def _gripper_body(gripper: Gripper, physics: Physics) -> str:
       </body>""")
     return f"""    <body name="{WRIST}" mocap="true"/>
     <body name="{PALM}" gravcomp="1"><freejoint/>
-      <geom name="{PALM}" type="box" size="{half_open + t} {pad / 2} {PALM_HEIGHT / 2}"
-            pos="0 0 {PALM_HEIGHT / 2}" rgba="0.35 0.35 0.38 1"/>{"".join(fingers)}
+      <geom name="{PALM}" type="box" size="{half_open + t} {pad / 2} {palm / 2}"
+            pos="0 0 {palm / 2}" rgba="0.35 0.35 0.38 1"/>{"".join(fingers)}
     </body>"""
 
 

@@ -8,7 +8,7 @@ in the model, so neighbours can be hit. The reasons a trial fails, checked in th
 - `no_grasp`: no grasp was proposed (the caller passes None);
 - `collision`: on the approach the gripper touched anything (the table, a neighbour, or the
   target before its fingers closed: a finger landing on it), or while closing the table or a
-  neighbour;
+  neighbour (`collided_with` says which it touched first: `table`, `neighbour` or `target`);
 - `missed`: once closed, the target is not between both fingers (closed on air, or on one side);
 - `slipped`: at the end of the lift the object had not risen with the fingers (within
   `slip_tolerance`): it slid through them or stayed on the table;
@@ -67,7 +67,8 @@ class TrialResult:
     mass from the start to the end of the trial or of the phase that failed); how far it had moved
     when the fingers began to close (m: it was pushed on the approach, or toppled on its own, as
     a shape posed leaning on an edge does); the final gap between the pads (m), the target's
-    mass (kg), simulated and CPU seconds."""
+    mass (kg), simulated and CPU seconds; for a collision, what the gripper touched (`table`,
+    `neighbour` or `target`; "" otherwise)."""
 
     success: bool
     reason: str | None
@@ -77,6 +78,7 @@ class TrialResult:
     object_mass: float
     sim_s: float
     cpu_s: float
+    collided_with: str = ""
 
 
 @dataclass
@@ -106,6 +108,8 @@ class _Run:
                              for n in mjcf.FINGERS]
         self.target_geom = self.model.geom(mjcf.object_name(target)).id
         self.finger_qpos = [self.model.jnt_qposadr[self.model.joint(n).id] for n in mjcf.FINGERS]
+        self.table_geom = self.model.geom(mjcf.TABLE).id
+        self.collided_with = ""
 
     def pose_gripper(self, position, quat, finger_position: float) -> None:
         mjcf.place_palm(self.model, self.data, position, quat)
@@ -127,11 +131,22 @@ class _Run:
         return True
 
     def gripper_touches(self, forbidden) -> bool:
+        """Whether a gripper geom touches one of `forbidden` (None: any geom); the first one
+        touched is kept in `collided_with`."""
         pairs = self._contact_pairs()
         ours = np.isin(pairs, self.gripper_geoms)
         others = pairs[:, ::-1][ours]  # the geom on the other side of each gripper contact
         others = others[~np.isin(others, self.gripper_geoms)]
-        return bool(len(others) if forbidden is None else np.isin(others, forbidden).any())
+        if forbidden is not None:
+            others = others[np.isin(others, forbidden)]
+        if len(others):
+            self.collided_with = self._kind_of(int(others[0]))
+        return bool(len(others))
+
+    def _kind_of(self, geom: int) -> str:
+        if geom == self.table_geom:
+            return "table"
+        return "target" if geom == self.target_geom else "neighbour"
 
     def _contact_pairs(self) -> np.ndarray:
         n = self.data.ncon
@@ -153,7 +168,8 @@ class _Run:
         gap = mjcf.opening(self.gripper, float(self.data.qpos[self.finger_qpos[0]]))
         return TrialResult(reason is None, reason, self.rise(), self.drift, gap,
                            float(self.model.body_subtreemass[self.body]), float(self.data.time),
-                           time.process_time() - cpu_start)
+                           time.process_time() - cpu_start,
+                           self.collided_with if reason == "collision" else "")
 
 
 def run_trial(objects, target: int, grasp: Grasp | None, gripper: Gripper = DEFAULT_GRIPPER,

@@ -175,18 +175,19 @@ def swept_boxes(grasp: Grasp, gripper: Gripper, spec: ScanCheckSpec) -> dict[str
     """The regions the open gripper passes through on its way in, as (low, high) bounds in the
     pad frame centred between the contacts (3 x 2 each): `fingers` swept from approach_distance
     back and the space `between` them at the end, which only other points may not enter, and
-    the `palm` (as thick as a finger) swept in behind them, where the object's own points count
-    too."""
+    the `palm` (`palm_thickness`, across the gripper's whole opening) swept in behind them, where
+    the object's own points count too."""
     half = grasp.width / 2 + spec.open_margin / 2
     tip = gripper.pad_size / 2  # the fingertip leads the pad's centre by half a pad
     back = tip - gripper.finger_length
     start = back - spec.approach_distance
     side = (-gripper.pad_size / 2, gripper.pad_size / 2)
     outer = half + gripper.finger_thickness
+    palm = gripper.max_width / 2 + gripper.finger_thickness
     return {"fingers": np.array([[(-outer, -half), (start, tip), side],
                                  [(half, outer), (start, tip), side]]),
             "between": np.array([[(-half, half), (back, tip), side]]),
-            "palm": np.array([[(-outer, outer), (start - gripper.finger_thickness, back), side]])}
+            "palm": np.array([[(-palm, palm), (start - gripper.palm_thickness, back), side]])}
 
 
 def intruders(view: ScanView, grasp: Grasp, gripper: Gripper, spec: ScanCheckSpec) -> int:
@@ -209,6 +210,11 @@ def inside(points: np.ndarray, centre, frame: np.ndarray, boxes: np.ndarray) -> 
     return int(hit.sum())
 
 
+def is_clear(grasp: Grasp, view: ScanView, gripper: Gripper, spec: ScanCheckSpec) -> bool:
+    """The `clearance` check: at most max_intruders points in the open gripper's way."""
+    return intruders(view, grasp, gripper, spec) <= spec.max_intruders
+
+
 def check_grasp(grasp: Grasp, view: ScanView, gripper: Gripper, spec: ScanCheckSpec) -> Outcome:
     """The checks in CHECKS order, up to the first that fails."""
     evidence = pad_evidence(grasp, view, gripper, spec)
@@ -219,7 +225,7 @@ def check_grasp(grasp: Grasp, view: ScanView, gripper: Gripper, spec: ScanCheckS
     if not all(within_cone(plane_normal(points), line, gripper.friction)
                for kind, points in evidence if kind == "seen"):
         return Outcome("friction_cone", kinds)
-    if intruders(view, grasp, gripper, spec) > spec.max_intruders:
+    if not is_clear(grasp, view, gripper, spec):
         return Outcome("clearance", kinds)
     return Outcome(None, kinds)
 

@@ -37,7 +37,8 @@ SUPPORT_CLEARANCE = 0.003  # m between the pads and the support the object rests
 @dataclass(frozen=True)
 class Gripper:
     """A parallel-jaw gripper: opening range, square finger pads, how far the fingers reach below
-    the palm and how thick they are (metres), and the contact friction coefficient."""
+    the palm and how thick they are, how thick the palm is (it spans the whole opening: the
+    fingers ride along it) (metres), and the contact friction coefficient."""
 
     min_width: float = 0.005
     max_width: float = 0.15
@@ -45,13 +46,14 @@ class Gripper:
     pad_size: float = 0.02
     finger_length: float = 0.1
     finger_thickness: float = 0.01
+    palm_thickness: float = 0.02
 
     def __post_init__(self):
         checks.positive("min_width", self.min_width)
         checks.number("max_width", self.max_width)
         checks.ordered("min_width", self.min_width, "max_width", self.max_width)
         checks.positive("friction", self.friction)
-        for name in ("pad_size", "finger_length", "finger_thickness"):
+        for name in ("pad_size", "finger_length", "finger_thickness", "palm_thickness"):
             checks.positive(name, getattr(self, name))
         checks.ordered("pad_size", self.pad_size, "finger_length", self.finger_length)
 

@@ -34,6 +34,7 @@ gripper:              # pipeline.grasping.Gripper
   pad_size: 0.02      # side of the square finger pads
   finger_length: 0.1  # how far the fingers reach below the palm
   finger_thickness: 0.01
+  palm_thickness: 0.02  # the palm spans the whole opening
 grasp_checks:         # pipeline.grasp_checks.ScanCheckSpec: a grasp against the scan
   surface_tolerance: 0.006  # a pad's points lie this near its patch (4 mm voxels, Kinect noise)...
   min_pad_points: 4   # ...at least this many per pad

@@ -21,6 +21,9 @@ import numpy as np
 ContactPair = tuple[np.ndarray, np.ndarray]
 # A placed shape before it is a Primitive: dims, rotation, translation.
 Placement = tuple[np.ndarray, np.ndarray, np.ndarray]
+# Diameters a round section is gripped across, evenly spaced: a single view sees the pads of one
+# nearly across its line of sight, and one of them clears a neighbour.
+DIAMETERS = 6
 
 
 @dataclass(frozen=True)
@@ -144,15 +147,18 @@ def drop_steepest(pairs: list[ContactPair], up: np.ndarray) -> list[ContactPair]
     return [pair for k, pair in enumerate(pairs) if k != steepest]
 
 
-def diameters(centre, axis, radius, up) -> list[ContactPair]:
-    """Two diameters of the circle (centre, axis, radius): the most horizontal and one across."""
+def diameters(centre, axis, radius, up, count: int = DIAMETERS) -> list[ContactPair]:
+    """`count` diameters of the circle (centre, axis, radius), evenly spaced over half a turn from
+    the most horizontal one."""
     axis = axis / np.linalg.norm(axis)
     first = np.cross(axis, up)
     if np.linalg.norm(first) < 1e-6:
         first = np.cross(axis, [1.0, 0.0, 0.0] if abs(axis[0]) < 0.9 else [0.0, 1.0, 0.0])
     first /= np.linalg.norm(first)
     second = np.cross(axis, first)
-    return [(centre + np.outer([1, -1], d * radius), np.outer([1, -1], d)) for d in (first, second)]
+    turns = np.pi * np.arange(count) / count
+    directions = np.cos(turns)[:, None] * first + np.sin(turns)[:, None] * second
+    return [(centre + np.outer([1, -1], d * radius), np.outer([1, -1], d)) for d in directions]
 
 
 def axial_placements(frame: InertiaFrame) -> list[Placement]:

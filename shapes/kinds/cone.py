@@ -58,9 +58,9 @@ class Cone(Kind):
                 "half_angle_deg": float(np.degrees(np.arctan2(dims[0] / 2, dims[2])))}
 
     def contact_pairs(self, primitive, toward, up):
-        """Two diameters of the flank at each of SLANT_LEVELS of the height, with the flank's
-        normals (tilted toward the apex by the half-angle: only a cone slender enough for the
-        friction cone can be held across it). Above the base, so that the pads clear a support
+        """Diameters (`diameters`) of the flank at each of SLANT_LEVELS of the height, with the
+        flank's normals (tilted toward the apex by the half-angle: only a cone slender enough for
+        the friction cone can be held across it). Above the base, so that the pads clear a support
         it stands on."""
         axis = primitive.rotation[:, 2]
         radius, height = primitive.dims[0] / 2, primitive.dims[2]

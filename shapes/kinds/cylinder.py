@@ -45,8 +45,8 @@ class Cylinder(Kind):
                 "length": primitive.dims[2]}
 
     def contact_pairs(self, primitive, toward, up):
-        """Across the two ends, or across two diameters at the height of `toward`; the pair
-        closing most nearly along "up" is dropped."""
+        """Across the two ends, or across diameters at the height of `toward` (`diameters`);
+        the pair closing most nearly along "up" is dropped."""
         axis = primitive.rotation[:, 2]
         level = primitive.translation + toward[2] * axis
         return drop_steepest([face_pair(primitive, toward, 2),

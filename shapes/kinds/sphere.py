@@ -41,5 +41,5 @@ class Sphere(Kind):
         return {"centre": primitive.translation.tolist(), "radius": primitive.dims[0] / 2}
 
     def contact_pairs(self, primitive, toward, up):
-        """Two horizontal diameters."""
+        """Horizontal diameters (`diameters`)."""
         return diameters(primitive.translation, up, primitive.dims[0] / 2, up)

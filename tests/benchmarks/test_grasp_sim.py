@@ -1,6 +1,8 @@
 """The grasp benchmark: its baselines on hand-made clouds, its tables on hand-made trials, and
 one tiny run end to end."""
 
+import csv
+
 import numpy as np
 import pytest
 
@@ -71,8 +73,12 @@ def test_one_scene_end_to_end(tmp_path):
     last = done.stdout.strip().splitlines()[-1]
     assert last.startswith("grasp_success=") and " n=" in last
     assert {"trials.csv", "table.md", "grasp_sim.json"} <= {p.name for p in tmp_path.iterdir()}
-    lines = (tmp_path / "trials.csv").read_text().splitlines()
-    assert len(lines) - 1 == 4 * int(last.rsplit("n=", 1)[1])  # four methods per object
+    with (tmp_path / "trials.csv").open() as handle:
+        rows = list(csv.DictReader(handle))
+    objects = {row["object"] for row in rows}
+    assert len(rows) == 4 * len(objects)  # four methods per object
+    graspable = {row["object"] for row in rows if row["graspable"] == "True"}
+    assert len(graspable) == int(last.rsplit("n=", 1)[1])
 
 
 def test_a_bad_trial_value_is_one_line(tmp_path):

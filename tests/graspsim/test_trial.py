@@ -29,7 +29,7 @@ def _can_grasp():
 
 def test_a_standing_can_grasped_across_its_axis_is_lifted_and_held():
     result = run_trial([CAN], 0, _can_grasp()).result
-    assert result.success and result.reason is None
+    assert result.success and result.reason is None and result.collided_with == ""
     assert result.object_rise == pytest.approx(0.15, abs=0.01)
     assert result.final_gap == pytest.approx(0.07, abs=0.005) and result.drift < 0.002
     assert result.object_mass == pytest.approx(500 * np.pi * 0.035 ** 2 * 0.12, rel=0.01)
@@ -39,6 +39,7 @@ def test_a_grasp_along_up_into_the_table_collides():
     # The jaws close vertically: the lower finger's pad lies under the table top.
     result = run_trial([CAN], 0, _grasp([[0, 0, 0.0], [0, 0, 0.12]])).result
     assert not result.success and result.reason == "collision"
+    assert result.collided_with == "table"
 
 
 def test_a_box_wider_than_the_opening_is_not_lifted():
@@ -52,7 +53,7 @@ def test_a_finger_coming_down_on_a_neighbour_collides():
     neighbour = Primitive("cube", np.array([0.04, 0.04, 0.14]), np.eye(3),
                           np.array([0, 0.07, 0.07]))  # where finger 0 comes down
     result = run_trial([CAN, neighbour], 0, _can_grasp()).result
-    assert result.reason == "collision"
+    assert result.reason == "collision" and result.collided_with == "neighbour"
 
 
 def test_closing_beside_the_object_misses():

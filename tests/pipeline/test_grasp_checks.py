@@ -112,3 +112,16 @@ def test_a_blocked_best_grasp_is_replaced_by_the_next_candidate():
     assert chosen.grasp is not candidates[0]
     assert check_grasp(chosen.grasp, view, GRIPPER, SPEC).failed is None
     assert grasp_fields(chosen)["grasp"]["candidates"]["best_failed"] == "approach_blocked"
+
+
+def test_the_palm_spans_the_whole_opening_however_narrow_the_grasp():
+    # A neighbour's overhang 6 cm beside a 6 cm grasp's line, just behind the fingers' backs: clear
+    # of the fingers open at 8 cm, but the palm reaches 8.5 cm out each way (its rails).
+    box = _box()
+    grasp = _across_x_from_above(box)
+    palm_height = box.dims[2] / 2 + GRIPPER.finger_length - GRIPPER.pad_size / 2 + 0.005
+    overhang = _rectangle(2, palm_height, (0.06, -0.01), (0.07, 0.01))
+    view = ScanView(_box_scan(), np.concatenate([_table(), overhang]), VIEWPOINT)
+    assert check_grasp(grasp, view, GRIPPER, SPEC).failed == "clearance"
+    assert check_grasp(grasp, ScanView(_box_scan(), _table(), VIEWPOINT), GRIPPER,
+                       SPEC).failed is None
