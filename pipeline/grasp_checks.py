@@ -15,8 +15,9 @@ checks ask the measured points (the downsampled scene cloud, "up" from segmentat
   (null in result.json).
 - `clearance`: the open fingers (at width + `open_margin`), swept from `approach_distance` back
   along the approach to the contacts, and the space between them hold at most `max_intruders` of
-  the scene's other points (the support, the other objects, what no object took); the palm
-  behind them, swept in alike, holds none of the object's own either (it would stop on it).
+  the scene's other points (the support, the other objects, what no object took); the fingers'
+  and the palm behind them, swept in alike, hold none of the object's own either (a finger would
+  land on it: the object is wider than the grasp by more than the margin on the way in).
 
 The pad frame: `line` runs from contact 0 to contact 1, `approach` is the way the gripper moves,
 `side` = line x approach runs along the pad's width. `choose_grasp` tries an object's candidates
@@ -175,8 +176,8 @@ def swept_boxes(grasp: Grasp, gripper: Gripper, spec: ScanCheckSpec) -> dict[str
     """The regions the open gripper passes through on its way in, as (low, high) bounds in the
     pad frame centred between the contacts (3 x 2 each): `fingers` swept from approach_distance
     back and the space `between` them at the end, which only other points may not enter, and
-    the `palm` (`palm_thickness`, across the gripper's whole opening) swept in behind them, where
-    the object's own points count too."""
+    the `palm` (`palm_thickness`, across the gripper's whole opening) swept in behind them; in the
+    fingers' and the palm's the object's own points count too."""
     half = grasp.width / 2 + spec.open_margin / 2
     tip = gripper.pad_size / 2  # the fingertip leads the pad's centre by half a pad
     back = tip - gripper.finger_length
@@ -195,7 +196,8 @@ def intruders(view: ScanView, grasp: Grasp, gripper: Gripper, spec: ScanCheckSpe
     boxes = swept_boxes(grasp, gripper, spec)
     frame, centre = pad_frame(grasp), grasp.points.mean(axis=0)
     others = inside(view.others, centre, frame, np.concatenate(list(boxes.values())))
-    return others + inside(view.own, centre, frame, boxes["palm"])
+    return others + inside(view.own, centre, frame,
+                           np.concatenate([boxes["fingers"], boxes["palm"]]))
 
 
 def inside(points: np.ndarray, centre, frame: np.ndarray, boxes: np.ndarray) -> int:

@@ -125,3 +125,12 @@ def test_the_palm_spans_the_whole_opening_however_narrow_the_grasp():
     assert check_grasp(grasp, view, GRIPPER, SPEC).failed == "clearance"
     assert check_grasp(grasp, ScanView(_box_scan(), _table(), VIEWPOINT), GRIPPER,
                        SPEC).failed is None
+
+
+def test_a_finger_coming_down_on_the_object_itself_blocks_the_approach():
+    # A lid overhanging the box's left side (a part the fit left out): the left finger, open
+    # 1 cm beyond that side, would land on it.
+    box = _box()
+    lid = _rectangle(2, 0.09, (-0.06, -0.05), (0.03, 0.05))
+    view = ScanView(np.concatenate([_box_scan(), lid]), _table(), VIEWPOINT)
+    assert check_grasp(_across_x_from_above(box), view, GRIPPER, SPEC).failed == "clearance"
