@@ -48,8 +48,9 @@ def match(found: list[np.ndarray], truth: list[np.ndarray], threshold: float = 0
             break
         if not taken[i] and found_of[j] < 0:
             found_of[j], taken[i] = i, True
-    # Share of each truth that each cluster holds.
-    share = np.array([[len(np.intersect1d(f, t, assume_unique=True)) / len(t) for t in truth]
+    # Share of each truth that each cluster holds (none of an object the scan never saw).
+    share = np.array([[len(np.intersect1d(f, t, assume_unique=True)) / max(len(t), 1)
+                       for t in truth]
                       for f in found]).reshape(len(found), len(truth))
     holds = share >= 0.2
     over = int(sum(1 for j in range(len(truth)) if found_of[j] < 0 and holds[:, j].sum() > 1))

@@ -72,6 +72,12 @@ def test_matching_counts_found_over_and_under_segmented_objects():
     assert empty.found_of.tolist() == [-1] * 4 and empty.recall == 0
 
 
+def test_an_object_the_scan_never_saw_is_not_found():
+    truth = [np.arange(0, 100), np.array([], int)]  # the second hidden behind the first
+    result = match([np.arange(0, 100)], truth)
+    assert result.found_of.tolist() == [0, -1] and result.under == 0
+
+
 def test_confusion_and_per_class_figures():
     true = ["cube", "cube", "cylinder", "sphere", "cone", "other"]
     predicted = ["cube", "cylinder", "cylinder", "sphere", "unknown", "cube"]
