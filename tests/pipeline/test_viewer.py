@@ -3,7 +3,7 @@ headless one, the gripper drawn at a grasp's pose, and preview.png's labels of o
 together."""
 
 import json
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from pathlib import Path
 
 import numpy as np
@@ -155,9 +155,10 @@ def test_scene_html_of_a_generated_scene_loads_and_draws_in_a_headless_browser(t
     from model.inference import Classifier
     from pipeline.io import Cloud
     from pipeline.scene import process_scene, write_outputs
-    from shapes.scenes import SceneSpec, make_scene
+    from shapes.scenes import APART, make_scene
 
-    scene = make_scene(np.random.default_rng(1), SceneSpec(objects=3, views=2))
+    # Objects apart and 6-20 cm, so that each one's colour shows in the page's default view.
+    scene = make_scene(np.random.default_rng(1), replace(APART, views=2))
     cloud = Cloud(scene.points, viewpoint=scene.cameras[0], source="generated")
     result, arrays = process_scene(cloud, Classifier("default"))
     write_outputs(tmp_path / "scene", result, arrays)
