@@ -210,9 +210,8 @@ def write_strip(path: Path, trials: list, columns: int = 4) -> None:
     save_figure(figure, path, dpi=100)
 
 
-def run_benchmark(config: DictConfig) -> tuple[list[dict], list]:
+def run_benchmark(config: DictConfig, trial: TrialSpec) -> tuple[list[dict], list]:
     spec = PipelineSpec.from_config(config)
-    trial = _spec(TrialSpec, config.trial, "trial")
     tabletop = _spec(SceneSpec, config.tabletop, "tabletop")
     if config.scenes < 1:
         raise InputError(f"scenes must be >= 1, got {config.scenes}")
@@ -239,7 +238,8 @@ def main(config: DictConfig) -> None:
     run = Path(HydraConfig.get().runtime.output_dir)
     started = time.perf_counter()
     try:
-        rows, shown = run_benchmark(config)
+        trial = _spec(TrialSpec, config.trial, "trial")
+        rows, shown = run_benchmark(config, trial)
     except InputError as error:
         sys.exit(f"error: {error}")
     table = tables(rows)
@@ -250,7 +250,7 @@ def main(config: DictConfig) -> None:
     wall = round(time.perf_counter() - started, 1)
     write_json(run / "grasp_sim.json", {
         "checkpoint": str(config.checkpoint), "scenes": config.scenes, "seed": config.seed,
-        "wall_s": wall, "trial": asdict(_spec(TrialSpec, config.trial, "trial")),
+        "wall_s": wall, "trial": asdict(trial),
         "success": rates(rows), "declined": declined(rows),
         "closure": closure_agreement(rows)})
     write_text(run / "table.md", f"{config.scenes} scenes, seed {config.seed}, "

@@ -11,7 +11,7 @@ from pipeline.grasping import Grasp, Gripper, approach_direction, best_grasp, ra
 from pipeline.reconstruction import fit_primitive
 from pipeline.segmentation import estimate_normals
 from shapes.kinds import RECOVERY_KIND
-from shapes.primitives import Primitive
+from shapes.primitives import Primitive, triangle_areas
 
 UP = np.array([0.0, 0.0, 1.0])
 NORMAL_RADIUS = 0.01  # m: the pipeline's part normals (PartSpec.normal_radius)
@@ -49,10 +49,7 @@ def true_view(primitives: list[Primitive], target: int, reach: float) -> ScanVie
 
 
 def _surface_points(primitive: Primitive, rng: np.random.Generator) -> np.ndarray:
-    vertices, triangles = primitive.mesh()
-    corners = vertices.astype(float)[triangles]
-    area = 0.5 * np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0],
-                                         corners[:, 2] - corners[:, 0]), axis=1).sum()
+    area = triangle_areas(primitive.mesh()).sum()
     return primitive.sample_surface(max(100, int(area / SURFACE_SPACING ** 2)), rng)
 
 

@@ -139,12 +139,19 @@ class Negative:
         return sample_surface(self.mesh(), count, rng)
 
 
+def triangle_areas(mesh) -> np.ndarray:
+    """The area of each triangle of a (vertices, triangles) mesh."""
+    vertices, triangles = mesh
+    corners = vertices.astype(float)[triangles]
+    return 0.5 * np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0],
+                                         corners[:, 2] - corners[:, 0]), axis=1)
+
+
 def sample_surface(mesh, count: int, rng: np.random.Generator) -> np.ndarray:
     """`count` points spread uniformly over the surface of a (vertices, triangles) mesh."""
     vertices, triangles = mesh
     corners = vertices.astype(float)[triangles]
-    areas = np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0],
-                                    corners[:, 2] - corners[:, 0]), axis=1)
+    areas = triangle_areas(mesh)
     which = rng.choice(len(triangles), count, p=areas / areas.sum())
     u, v = rng.random((2, count))
     flip = u + v > 1
