@@ -8,7 +8,7 @@ SYSTEM_PACKAGES := libusb-1.0-0 libgl1 libegl1 libx11-6 libgomp1
 # without them those pictures fall back to matplotlib and that test skips with its reason.
 OPTIONAL_PACKAGES := libegl-mesa0 libosmesa6 chromium
 
-.PHONY: setup system-packages demo test test-fast clean
+.PHONY: setup system-packages demo test test-fast clean studies
 
 setup: system-packages $(VENV)/.installed
 
@@ -51,6 +51,25 @@ test: setup
 test-fast: setup
 	$(PY) -m ruff check .
 	$(PY) -m pytest -m "not slow"
+
+# The studies (docs/results.md): `make study-architectures` trains the sweep (started again, it
+# runs only the jobs missing or unfinished), compares its runs on the synthetic test split, the
+# corruption suite, open-set shapes and, where ../shared/real is, the real objects, and copies the
+# comparison's tables and figures to docs/results/<study>/. CPU hours: see docs/results.md.
+STUDIES := architectures proportions dataset_size resolution views
+REAL ?= ../shared/real/manifest.csv
+STUDY_MEASURES := study.corruption_size=100 study.open_set_size=200 \
+  $(if $(wildcard $(REAL)),real=$(REAL))
+
+studies: $(addprefix study-,$(STUDIES))
+
+study-%: setup
+	$(PY) train.py -m study=$*
+	$(PY) evaluate.py sweep=multirun/study/$* $(STUDY_MEASURES) hydra.run.dir=outputs/study/$* \
+	  $(if $(filter architectures,$*),'study.baselines=[geometric]')
+	mkdir -p docs/results/$*
+	cp outputs/study/$*/comparison.md outputs/study/$*/comparison.csv outputs/study/$*/*.png \
+	  docs/results/$*/
 
 clean:
 	rm -rf $(VENV) outputs multirun data .pytest_cache .ruff_cache

@@ -12,6 +12,12 @@ rejector: beside      # open-set rejector (model.openset): beside = the checkpoi
 test: null            # synthetic split(s): DIR/test.npz, or a list
 real: null            # manifest(s) in ../shared/real/README.md's format, or a list
 sweep: null           # a training sweep's folder (multirun/train/...): compare its runs
+study:                # with sweep=: what each finished run is measured on besides its test split
+  corruption_size: 0  # test shapes under benchmarks.robustness' suite (0: not measured)
+  open_set_size: 0    # shapes for benchmarks.open_set's AUROC over the negative families (0: not)
+  open_set_per_family: 30
+  open_set_score: mahalanobis
+  baselines: []       # classifiers that do not train, rows beside the runs: [geometric]
 synthetic:            # what is generated when neither test nor real is given
   test_size: 400      # shapes of the recipe's test split
   scenes: 5           # shapes.scenes scenes (3 objects each)

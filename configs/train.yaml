@@ -20,7 +20,8 @@ train:
   batch_size: 64
   eval_batch_size: 200
   target_accuracy: null   # stop once validation accuracy reaches it
-  resume: false           # continue the run in hydra.run.dir from its last checkpoint
+  resume: false           # true: continue the run in hydra.run.dir from its last checkpoint;
+                          # auto: that if it has one, nothing if it finished (studies use it)
   export: null            # a folder to copy the best checkpoint and metrics.json to
   log_every: 10           # steps between TensorBoard points
   augment:

@@ -6,17 +6,23 @@ that failed or left no checkpoint is a row with its status, never dropped. `comp
 `python evaluate.py sweep=DIR` does) writes the comparison's tables, figures and report.
 """
 
+import hashlib
+import json
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
 import numpy as np
 import yaml
+from jax.tree_util import tree_leaves as jax_leaves
 
-from evaluation import report
-from evaluation.harness import SceneCache, classify_objects, config_paths, progress
+from evaluation import open_set, report, robustness
+from evaluation.harness import SceneCache, classify_objects, config_paths, progress, recipe_split
 from evaluation.labels import OTHER, read_manifest
 from model.inference import Classifier
+from model.openset import check_score
 from pipeline.scene import PipelineSpec
-from shapes import InputError
+from shapes import CLASSES, InputError
+from shapes.atomic import write_json
 
 METRICS = ("val_accuracy", "test_accuracy", "time_to_target_s", "train_samples_per_s", "wall_s")
 
@@ -24,11 +30,10 @@ METRICS = ("val_accuracy", "test_accuracy", "time_to_target_s", "train_samples_p
 def sweep_runs(folder) -> list[dict]:
     """One row per job folder: run, status, the overrides that vary across the sweep (the
     `overrides` text and one column per key), and the run's metrics."""
-    import json
-
     folder = Path(folder)
-    jobs = sorted((p for p in folder.iterdir() if (p / ".hydra" / "overrides.yaml").is_file()),
-                  key=lambda p: (len(p.name), p.name)) if folder.is_dir() else []
+    # A job's folder is Hydra's subdir: a number, or (a study's) its overrides, which may hold /.
+    jobs = sorted((p.parent.parent for p in folder.rglob(".hydra/overrides.yaml")),
+                  key=lambda p: (len(str(p)), str(p))) if folder.is_dir() else []
     if not jobs:
         raise InputError(f"sweep={folder}: no job folders (with .hydra/overrides.yaml) in it")
     overrides = {job: _overrides(job) for job in jobs}
@@ -36,8 +41,8 @@ def sweep_runs(folder) -> list[dict]:
                       if len({str(v.get(k)) for v in overrides.values()}) > 1})
     rows = []
     for job in jobs:
-        row = {"run": job.name, "overrides": " ".join(f"{k}={overrides[job].get(k, '')}"
-                                                        for k in varying)}
+        row = {"run": str(job.relative_to(folder)),
+               "overrides": " ".join(f"{k}={overrides[job].get(k, '')}" for k in varying)}
         row |= {k: overrides[job].get(k, "") for k in varying}
         metrics_file = job / "metrics.json"
         if not metrics_file.is_file():
@@ -50,14 +55,24 @@ def sweep_runs(folder) -> list[dict]:
             metrics = json.loads(metrics_file.read_text())
             row |= {k: metrics.get(k) for k in METRICS}
             row["confusion"] = metrics.get("confusion")
+            row |= recalls(metrics.get("confusion"), metrics.get("classes", CLASSES))
         rows.append(row)
     return rows
 
 
+def recalls(confusion, classes) -> dict:
+    """recall_<class> of each of the four classes from a test confusion matrix."""
+    if confusion is None or not len(confusion):
+        return {}
+    matrix = np.asarray(confusion)
+    return {f"recall_{name}": float(matrix[i, i] / matrix[i].sum()) if matrix[i].sum() else None
+            for i, name in enumerate(classes) if name in CLASSES}
+
+
 def varying_keys(rows: list[dict]) -> list[str]:
     """The override keys that differ between runs (the sweep's axes), seed last."""
-    keys = [k for k in rows[0] if k not in ("run", "overrides", "status", "confusion", *METRICS,
-                                            "real_accuracy")]
+    keys = [k for k in rows[0] if k not in ("run", "overrides", "status", "confusion", *METRICS)
+            and not k.startswith("recall_")]
     return sorted(keys, key=lambda k: (k == "seed", k))
 
 
@@ -110,27 +125,36 @@ def _last_error(job: Path) -> str:
 
 
 def compare(config, run: Path) -> list[dict]:
-    """A sweep's runs side by side; with real=, each finished run's accuracy on the real
-    objects (oracle segmentation)."""
+    """A sweep's runs side by side, each finished one also measured as `config.study` asks (real
+    objects with real=, the corruption suite, open-set AUROC), the baselines that do not train
+    beside them; writes comparison.csv/.md, a summary per swept key, figures and report.md."""
     rows = sweep_runs(config.sweep)
-    spec = PipelineSpec.from_config(config)
+    keys = varying_keys(rows)
+    study = StudySpec.from_config(config.get("study") or {})
     manifests = config_paths(config.real)
     objects = [o for m in manifests for o in read_manifest(m).objects]
-    cache = SceneCache(spec, config.camera_pitch_deg)
+    cache = SceneCache(PipelineSpec.from_config(config), config.camera_pitch_deg)
+    measured = Measurer(study, objects, cache, run / "measures")
     for row in rows:
-        if objects and row["status"] == "ok":
-            classifier = Classifier(Path(config.sweep) / row["run"])
-            found, _ = classify_objects(objects, classifier, cache, progress("object"))
-            four = [r for r in found if r["true"] != OTHER]
-            row["real_accuracy"] = float(np.mean([r["pred"] == r["true"] for r in four]))
-    keys = varying_keys(rows)
+        if row["status"] == "ok":
+            row |= measured.run(row["run"], Path(config.sweep) / row["run"])
+    finished = [Path(config.sweep) / r["run"] for r in rows if r["status"] == "ok"]
+    for name in study.baselines:
+        if not finished:
+            raise InputError(f"study.baselines: no finished run whose recipe {name} could use")
+        rows.append(measured.baseline(name, finished[0], keys))
     columns = ["run", "status", *keys, "val_accuracy", "test_accuracy", "time_to_target_s",
-               "train_samples_per_s", "wall_s", *(["real_accuracy"] if objects else [])]
+               "train_samples_per_s", "wall_s", *study.columns(bool(objects)),
+               *(f"recall_{c}" for c in CLASSES),
+               *((f"real_recall_{c}" for c in CLASSES) if objects else ())]
     report.write_csv(run / "comparison.csv", rows, columns)
-    table = report.markdown_table(columns, [[r.get(c, "") for c in columns] for r in rows])
-    report.write_text(run / "comparison.md", table)
+    shown = columns[:columns.index("wall_s") + 1 + len(study.columns(bool(objects)))]
+    table = report.markdown_table(shown, [[r.get(c, "") for c in shown] for r in rows])
+    summaries = [summary_table(rows, key, study.columns(bool(objects)), bool(objects))
+                 for key in keys if key != "seed"]
+    report.write_text(run / "comparison.md", "\n".join([*summaries, table]))
     lines = [f"# Sweep {config.sweep}\n", f"{len(rows)} runs, "
-             f"{sum(r['status'] == 'ok' for r in rows)} finished.\n", table]
+             f"{sum(r['status'] == 'ok' for r in rows)} finished.\n", *summaries, table]
     for key in (k for k in keys if k != "seed"):
         if grouped(rows, key):
             plot_grouped(run / f"by_{key}.png", rows, key)
@@ -141,3 +165,158 @@ def compare(config, run: Path) -> list[dict]:
                       report.confusion_markdown(row["confusion"])]
     report.write_text(run / "report.md", "\n".join(lines))
     return rows
+
+
+SUMMARY_METRICS = ("test_accuracy", "time_to_target_s", "train_samples_per_s")
+
+
+def summary_table(rows: list[dict], key: str, measures: list[str], real: bool) -> str:
+    """Markdown: per value of `key`, the runs' count and each metric's mean +- std over them
+    (the seeds), then the recall of each class on the test split (and the real objects)."""
+    metrics = [*SUMMARY_METRICS[:1], *measures, *SUMMARY_METRICS[1:]]
+    recalls = [f"recall_{c}" for c in CLASSES] + ([f"real_recall_{c}" for c in CLASSES]
+                                                 if real else [])
+    values = list(dict.fromkeys(r[key] for r in rows if r.get("test_accuracy") is not None))
+    body = []
+    for value in values:
+        group = [r for r in rows if r[key] == value and r.get("test_accuracy") is not None]
+        body.append([value, len(group), *(mean_std([r.get(m) for r in group], m)
+                                          for m in [*metrics, *recalls])])
+    return f"### By {key} (mean +- std over runs)\n\n" + report.markdown_table(
+        [key, "n", *metrics, *recalls], body)
+
+
+def mean_std(values: list, metric: str) -> str:
+    """'m +- s' of the values that are numbers ('m' for one, '' for none); accuracies in %."""
+    numbers = [float(v) for v in values if isinstance(v, int | float) and np.isfinite(v)]
+    if not numbers:
+        return ""
+    scale, digits = ((100, 1) if "accuracy" in metric or "recall" in metric
+                     else (1, 3) if "auroc" in metric else (1, 0))
+    mean, std = scale * np.mean(numbers), scale * np.std(numbers)
+    if metric == "parameters":
+        return f"{mean:,.0f}"
+    return f"{mean:.{digits}f}" + (f" +- {std:.{digits}f}" if len(numbers) > 1 else "")
+
+
+@dataclass(frozen=True)
+class StudySpec:
+    """What each finished run of a study is measured on besides its own test split (0: not)."""
+
+    corruption_size: int = 0   # test shapes of the recipe under the corruption suite
+    open_set_size: int = 0     # validation and test shapes for the open-set AUROC
+    open_set_per_family: int = 30
+    open_set_score: str = "mahalanobis"
+    baselines: tuple = ()      # classifiers that do not train, e.g. ("geometric",)
+
+    @classmethod
+    def from_config(cls, config) -> "StudySpec":
+        values = dict(config)
+        unknown = set(values) - {f.name for f in fields(cls)}
+        if unknown:
+            raise InputError(f"unknown key study.{sorted(unknown)[0]} (known: "
+                             f"{', '.join(f.name for f in fields(cls))})")
+        spec = cls(**{k: tuple(v) if k == "baselines" else v for k, v in values.items()})
+        for name in ("corruption_size", "open_set_size", "open_set_per_family"):
+            value = getattr(spec, name)
+            if not isinstance(value, int) or value < 0 or value == 1:
+                raise InputError(f"study.{name}={value!r} must be 0 or an integer >= 2")
+        check_score(spec.open_set_score)
+        for name in spec.baselines:
+            if name not in BASELINES:
+                raise InputError(f"study.baselines: unknown baseline {name!r} (known: "
+                                 f"{', '.join(BASELINES)})")
+        return spec
+
+    def columns(self, real: bool) -> list[str]:
+        return [*(["real_accuracy"] if real else []),
+                *(["corruption_accuracy"] if self.corruption_size else []),
+                *(["open_set_auroc"] if self.open_set_size else []), "parameters"]
+
+
+BASELINES = ("geometric",)
+
+
+class Measurer:
+    """Measures classifiers as a StudySpec asks, each result kept in `folder` under the row's
+    name with a key of what it was made from, so that a comparison started again measures only
+    what is new."""
+
+    def __init__(self, study: StudySpec, objects: list, cache: SceneCache, folder: Path):
+        self.study, self.objects, self.cache, self.folder = study, objects, cache, folder
+
+    def run(self, name: str, folder: Path) -> dict:
+        """The measures of a finished run's best checkpoint."""
+        return self._kept(name, folder / "metrics.json",
+                          lambda: self.measure(Classifier(folder, rejector=None), folder))
+
+    def baseline(self, name: str, recipe_run: Path, keys: list[str]) -> dict:
+        """A row for the baseline `name` on the recipe of a finished run: accuracy and per-class
+        recall on as many shapes of its test split as the runs were tested on, and the measures
+        (no open-set AUROC: a rejector scores a network's logits and features)."""
+        from pipeline.classify import load_classifier
+
+        classifier = load_classifier(name, rejector=None)
+        classifier.record = classifier.record | {
+            "dataset": Classifier(recipe_run, rejector=None).record["dataset"]}
+        size = int(np.sum(json.loads((recipe_run / "metrics.json").read_text())["confusion"]))
+
+        def figures():
+            split = recipe_split(classifier.record, "test", size)
+            predicted = classifier.grids(split.voxels).argmax(axis=1)
+            matrix = np.zeros((len(CLASSES), len(CLASSES)), int)
+            np.add.at(matrix, (split.labels, predicted), 1)
+            return {"test_accuracy": float(np.mean(predicted == split.labels)),
+                    "confusion": matrix.tolist(), **recalls(matrix, CLASSES),
+                    **self.measure(classifier, None)}
+
+        return {"run": name, "status": "ok", "overrides": f"baseline={name} (no training)",
+                **{k: name if k != "seed" else "" for k in keys},
+                **self._kept(name, recipe_run / "metrics.json", figures)}
+
+    def measure(self, classifier, checkpoint) -> dict:
+        study, out = self.study, {"parameters": parameter_count(classifier)}
+        if self.objects:
+            found, _ = classify_objects(self.objects, classifier, self.cache, progress("object"))
+            four = [r for r in found if r["true"] != OTHER]
+            out["real_accuracy"] = float(np.mean([r["pred"] == r["true"] for r in four]))
+            for name in CLASSES:
+                some = [r["pred"] == name for r in four if r["true"] == name]
+                out[f"real_recall_{name}"] = float(np.mean(some)) if some else None
+        if study.corruption_size:
+            try:
+                out["corruption_accuracy"] = robustness.score(
+                    classifier, study.corruption_size, 0)["mean_corruption_accuracy"]
+            except InputError:  # a recipe of merged views has no corruption suite
+                out["corruption_accuracy"] = None
+        if study.open_set_size and checkpoint is not None:
+            figures = open_set.measure(classifier, checkpoint, [study.open_set_score], 0.05,
+                                       study.open_set_size, study.open_set_per_family, None, 0,
+                                       None)[study.open_set_score]
+            out["open_set_auroc"] = float(np.mean([f["auroc"]
+                                                   for f in figures["families"].values()]))
+        return out
+
+    def _kept(self, name: str, source: Path, compute) -> dict:
+        key = hashlib.sha256(json.dumps([source.read_text(), asdict(self.study),
+                                         [str(o.cloud) for o in self.objects]]).encode()
+                             ).hexdigest()
+        kept = self.folder / (name.replace("/", "_") + ".json")
+        if kept.is_file():
+            saved = json.loads(kept.read_text())
+            if saved.get("key") == key:
+                return saved["measures"]
+        measures = compute()
+        kept.parent.mkdir(parents=True, exist_ok=True)
+        write_json(kept, {"key": key, "measures": measures})
+        return measures
+
+
+def parameter_count(classifier) -> int | None:
+    """The trained parameters of a classifier's model (None for one without a model)."""
+    model = getattr(classifier, "model", None)
+    if model is None:
+        return None
+    from flax import nnx
+
+    return int(sum(np.size(leaf) for leaf in jax_leaves(nnx.state(model, nnx.Param))))

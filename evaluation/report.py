@@ -172,6 +172,8 @@ def write_report(run: Path, config, metrics: dict, object_rows, scene_object_row
 
 
 def _cell(value):
+    if value is None:
+        return ""
     if isinstance(value, float | np.floating):
         return "" if math.isnan(value) else f"{value:.4g}"
     return value

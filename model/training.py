@@ -6,6 +6,7 @@ best. `workdir` receives checkpoints/, tb/ (TensorBoard) and metrics.json.
 """
 
 import hashlib
+import json
 import math
 import os
 import shutil
@@ -225,6 +226,11 @@ def train_and_evaluate(config: Mapping, workdir) -> dict:
     """Train the configured model, score the best state on the test split; returns the metrics."""
     from tensorboardX import SummaryWriter
 
+    finished = Path(workdir) / "metrics.json"
+    if config["train"].get("resume") == "auto" and finished.is_file():
+        _check_saved_model(config, Path(workdir) / "checkpoints" / "best")
+        print(f"{workdir} finished earlier: its metrics.json is kept", flush=True)
+        return json.loads(finished.read_text())
     run = prepare(config, Path(workdir))
     train_cfg = config["train"]
     target = train_cfg.get("target_accuracy")
@@ -278,7 +284,12 @@ def prepare(config: Mapping, workdir: Path) -> Run:
         if size <= 0 or size % len(devices):
             raise InputError(f"train.{name}={size} must be a positive multiple of the "
                              f"{len(devices)} devices")
-    if train_cfg.get("resume") and ckpt.latest_step(last_dir) is None:
+    resume = train_cfg.get("resume")
+    if resume not in (True, False, None, "auto"):
+        raise InputError(f"train.resume={resume} must be true, false or auto")
+    if resume == "auto":
+        resume = ckpt.latest_step(last_dir) is not None
+    elif resume and ckpt.latest_step(last_dir) is None:
         raise InputError(f"train.resume: no checkpoint in {last_dir}")
     splits, data_folder, classes = load_data(config)
     train_x = splits["train"][0]
@@ -306,11 +317,8 @@ def prepare(config: Mapping, workdir: Path) -> Run:
               "input": input_record(count, dataset["voxel"])}
     run = Run(config, workdir, splits, model, optimizer, schedule,
               NamedSharding(mesh, PartitionSpec("batch")), record)
-    if train_cfg.get("resume"):
-        saved = ckpt.read_record(last_dir)
-        if saved["model"] != model_cfg or saved["grid"] != grid:
-            raise InputError(f"train.resume: {last_dir} holds model {saved['model']}, "
-                             f"the config asks for {model_cfg}")
+    if resume:
+        _check_saved_model(config, last_dir, grid)
         state, saved = ckpt.restore(last_dir, {"model": ckpt.abstract_state(model),
                                                "optimizer": ckpt.abstract_state(optimizer)})
         nnx.update(model, state["model"])
@@ -319,6 +327,14 @@ def prepare(config: Mapping, workdir: Path) -> Run:
         run.best = max(h["val_accuracy"] for h in run.history)
         print(f"resuming {workdir} after epoch {len(run.history)}", flush=True)
     return run
+
+
+def _check_saved_model(config: Mapping, folder: Path, grid: int | None = None) -> None:
+    """An InputError unless the checkpoint in `folder` holds the model the config asks for."""
+    saved = ckpt.read_record(folder)
+    if saved["model"] != dict(config["model"]) or grid not in (None, saved["grid"]):
+        raise InputError(f"train.resume: {folder} holds model {saved['model']}, "
+                         f"the config asks for {dict(config['model'])}")
 
 
 def train_epoch(run: Run, epoch: int, writer, started: float) -> None:

@@ -224,7 +224,7 @@ def iter_splits(spec: DatasetSpec, workers: int = 0, points: bool = False,
     with contextlib.ExitStack() as stack:
         bar = stack.enter_context(tqdm(total=sum(spec.splits.values()), unit="shape",
                                        disable=not progress, leave=False))
-        if workers == 1:
+        if workers == 1 or len(tasks) == 1:  # starting processes costs more than one chunk
             chunks = (_render_range(spec, *task, points) for task in tasks)
         else:
             # spawn, not fork: forking a process that runs Open3D's or JAX's thread pools can hang.

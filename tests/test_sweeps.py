@@ -16,9 +16,9 @@ def _sweep(tmp_path, name, *overrides):
                       f"hydra.sweep.dir={tmp_path}/{name}", *overrides, cwd=tmp_path)
 
 
-def _compare(tmp_path, sweep):
-    return run_script(REPO / "evaluate.py", f"sweep={sweep}", f"hydra.run.dir={tmp_path}/cmp",
-                      cwd=tmp_path)
+def _compare(tmp_path, sweep, *overrides, name="cmp"):
+    return run_script(REPO / "evaluate.py", f"sweep={sweep}", f"hydra.run.dir={tmp_path}/{name}",
+                      *overrides, cwd=tmp_path)
 
 
 @pytest.fixture(scope="module")
@@ -54,6 +54,33 @@ def test_the_comparison_has_a_row_per_run_and_a_figure_per_axis(joblib_sweep):
         assert (tmp_path / "cmp" / name).stat().st_size > 0
     report = (tmp_path / "cmp" / "report.md").read_text()
     assert report.count("true \\ predicted") == 4
+
+
+def test_a_study_comparison_measures_each_run_once_beside_the_geometric_baseline(joblib_sweep):
+    tmp_path, _ = joblib_sweep
+    study = ("study.corruption_size=2", "study.open_set_size=8", "study.open_set_per_family=2",
+             "study.baselines=[geometric]")
+    result = _compare(tmp_path, tmp_path / "sweep", *study, name="study")
+    assert result.returncode == 0, result.stderr
+    rows = list(csv.DictReader((tmp_path / "study" / "comparison.csv").open()))
+    runs, [baseline] = rows[:4], rows[4:]
+    for row in runs:
+        assert 0 <= float(row["corruption_accuracy"]) <= 1
+        assert 0 <= float(row["open_set_auroc"]) <= 1
+        assert int(row["parameters"]) > 1000
+    assert (baseline["run"], baseline["model"], baseline["proportions"]) == ("geometric",) * 3
+    assert float(baseline["test_accuracy"]) > 0.5  # fitted shapes need no training
+    assert baseline["open_set_auroc"] == "" and baseline["parameters"] == ""
+    summary = (tmp_path / "study" / "comparison.md").read_text()
+    assert "### By model" in summary and "### By proportions" in summary
+    assert "| geometric | 1 |" in summary
+    kept = {p.name: p.stat().st_mtime_ns for p in (tmp_path / "study" / "measures").iterdir()}
+    assert len(kept) == 5
+    again = _compare(tmp_path, tmp_path / "sweep", *study, name="study")
+    assert again.returncode == 0, again.stderr
+    assert kept == {p.name: p.stat().st_mtime_ns
+                    for p in (tmp_path / "study" / "measures").iterdir()}
+    assert list(csv.DictReader((tmp_path / "study" / "comparison.csv").open())) == rows
 
 
 def test_a_failed_job_is_listed_with_its_reason(tmp_path):

@@ -50,6 +50,7 @@ def test_training_is_data_parallel_over_local_devices(tmp_path):
     (["model=dgcnn"], "Could not find 'model/dgcnn'"),
     (["optim.name=rmsprop"], "error: unknown optimizer 'rmsprop'"),
     (["train.resume=true"], "error: train.resume: no checkpoint in"),
+    (["train.resume=maybe"], "error: train.resume=maybe must be true, false or auto"),
     (["data.dir=/nonexistent"], "error: /nonexistent is not a complete dataset"),
 ])
 def test_bad_input_stops_with_a_clear_error(tmp_path, overrides, message):
@@ -69,3 +70,23 @@ def test_a_truncated_checkpoint_is_one_line_naming_it(tmp_path):
     assert result.returncode == 1
     assert len(result.stderr.strip().splitlines()) < 5, result.stderr
     assert f"error: {last}" in result.stderr
+
+
+def test_a_study_started_again_runs_only_its_unfinished_jobs(tmp_path):
+    sweep = tmp_path / "study"
+    study = ("study=architectures", f"hydra.sweep.dir={sweep}", "seed=0", "model=thesis,voxnet",
+             "train.epochs=2")
+    first = _train(tmp_path, *study, flags=("-m",))
+    assert first.returncode == 0, first.stderr
+    assert sorted(p.name for p in sweep.iterdir() if p.is_dir()) == [
+        f"experiment=smoke,model={m},seed=0,train.epochs=2" for m in ("thesis", "voxnet")]
+    thesis, voxnet = (sweep / f"experiment=smoke,model={m},seed=0,train.epochs=2"
+                      for m in ("thesis", "voxnet"))
+    kept = (thesis / "metrics.json").read_text()
+    (voxnet / "metrics.json").unlink()  # as a job killed after its last epoch leaves it
+    again = _train(tmp_path, *study, flags=("-m",))
+    assert again.returncode == 0, again.stderr
+    assert f"{thesis} finished earlier" in again.stdout
+    assert f"resuming {voxnet} after epoch 2" in again.stdout
+    assert (thesis / "metrics.json").read_text() == kept
+    assert json.loads((voxnet / "metrics.json").read_text())["epochs"] == 2

@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from benchmarks.open_set import default_scores, measure, summary_line, table, trained_families
+from benchmarks.open_set import summary_line, table
+from evaluation.open_set import default_scores, measure, trained_families
 from model.inference import Classifier
 
 

@@ -190,7 +190,8 @@ def test_unknown_family_and_severity_are_one_line_errors(box):
 
 @pytest.mark.slow
 def test_benchmark_scores_a_tiny_split():
-    from benchmarks.robustness import accuracy_table, score, summary_line
+    from benchmarks.robustness import accuracy_table, summary_line
+    from evaluation.robustness import score
     from model.inference import Classifier
 
     classifier = Classifier("default")

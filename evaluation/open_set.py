@@ -1,0 +1,79 @@
+"""How well a classifier tells the four classes from shapes that are none of them: per score of
+`model.openset`, a rejector fitted on the checkpoint's recipe and measured on its test split, on
+the negative families of `shapes.kinds.NEGATIVES` and on real `other` objects (what
+`python -m benchmarks.open_set` prints and a study's comparison gives per run)."""
+
+import numpy as np
+
+from evaluation.harness import SceneCache
+from evaluation.labels import OTHER, read_manifest
+from model.inference import Classifier
+from model.openset import LOGIT_SCORES, OTHER_INDEX, auroc, fit_for_checkpoint
+from pipeline.scene import PipelineSpec
+from shapes.dataset import DatasetSpec, generate
+from shapes.kinds import NEGATIVES, get_negative
+from shapes.voxelize import voxelize
+
+NEGATIVE_SEED = 7919  # the negative shapes' streams, apart from the recipe's own seeds
+
+
+def trained_families(record: dict) -> set[str]:
+    """The negative families in a checkpoint's training data."""
+    dataset = record["dataset"]
+    if not dataset.get("proportions", {}).get("other"):
+        return set()
+    return set(dataset.get("negatives", NEGATIVES))
+
+
+def default_scores(classifier: Classifier) -> list[str]:
+    names = [name for name in LOGIT_SCORES if name != "not_other"]
+    if len(classifier.record["classes"]) > OTHER_INDEX:
+        names.insert(0, "not_other")
+    return [*names, "mahalanobis"]
+
+
+def measure(classifier: Classifier, checkpoint, scores, target: float, size: int,
+            per_family: int, families, seed: int, real_grids: np.ndarray | None) -> dict:
+    """Per score: its threshold, false rejection on the recipe's test split, AUROC and rejection
+    of each family (and of the real `other` objects)."""
+    families = list(NEGATIVES) if families is None else [get_negative(f).name for f in families]
+    recipe = classifier.record["dataset"]
+    test = generate(DatasetSpec.from_config(recipe | {"splits": {"test": size}}))["test"]
+    known = test.voxels[test.labels < OTHER_INDEX]
+    negatives = {}
+    for number, family in enumerate(families):
+        spec = DatasetSpec.from_config(recipe | {
+            "seed": NEGATIVE_SEED + seed * len(NEGATIVES) + number, "splits": {"test": per_family},
+            "proportions": {"other": 1}, "negatives": [family]})
+        negatives[family] = generate(spec)["test"].voxels
+    held_out = set(families) - trained_families(classifier.record)
+    results = {}
+    for name in scores:
+        rejector = fit_for_checkpoint(checkpoint, name, target, size)
+        in_scores = rejector.scores(*classifier.activations(known))
+        row = {"threshold": rejector.threshold,
+               "false_rejection": float(np.mean(~rejector.passes(in_scores))), "families": {}}
+        for family, grids in negatives.items():
+            out_scores = rejector.scores(*classifier.activations(grids))
+            row["families"][family] = {
+                "held_out": family in held_out, "auroc": auroc(in_scores, out_scores),
+                "rejected": float(np.mean(~rejector.passes(out_scores)))}
+        out = [f for f in row["families"].values() if f["held_out"]]
+        row["heldout_auroc"] = float(np.mean([f["auroc"] for f in out])) if out else None
+        row["heldout_rejection"] = float(np.mean([f["rejected"] for f in out])) if out else None
+        if real_grids is not None and len(real_grids):
+            real_scores = rejector.scores(*classifier.activations(real_grids))
+            row["real_other"] = {"n": len(real_grids), "auroc": auroc(in_scores, real_scores),
+                                 "rejected": float(np.mean(~rejector.passes(real_scores)))}
+        results[name] = row
+    return results
+
+
+def real_other_grids(classifier: Classifier, manifest) -> np.ndarray:
+    """The `other` objects of a manifest, cut out by their labels in their scene's "up" frame and
+    voxelized with the classifier's settings."""
+    cache, grids = SceneCache(PipelineSpec()), []
+    for item in read_manifest(manifest).objects:
+        if item.kind == OTHER:
+            grids.append(voxelize(cache.upright(item.cloud, item.labels), classifier.voxel))
+    return np.stack(grids) if grids else np.zeros((0, *(classifier.voxel.size,) * 3), np.uint8)

@@ -1,0 +1,61 @@
+"""A classifier's accuracy and calibration under the corruption families of `shapes.corruptions`
+(what `python -m benchmarks.robustness` prints and a study's comparison gives per run)."""
+
+import numpy as np
+
+from evaluation.metrics import calibration
+from shapes import CLASSES, InputError
+from shapes.corruptions import FAMILIES, SEVERITIES, get_family, stream
+from shapes.dataset import DatasetSpec, generate_sample
+from shapes.voxelize import voxelize
+
+
+def score(classifier, size: int, seed: int, families=None) -> dict:
+    """Accuracy and calibration of `classifier` on the four classes' shapes among `size` of its
+    recipe's test split, clean and under each of `families` (names; None: all) at every
+    severity."""
+    names = list(FAMILIES) if families is None else [families] if isinstance(
+        families, str) else list(families)
+    if not names:
+        raise InputError("families is empty: name at least one (or null for all)")
+    chosen = [get_family(name) for name in names]
+    if not isinstance(size, int) or size <= 0:
+        raise InputError(f"size must be a positive integer, got {size!r}")
+    if not isinstance(seed, int) or seed < 0:
+        raise InputError(f"seed must be a non-negative integer, got {seed!r}")
+    spec = DatasetSpec.from_config(classifier.record["dataset"] | {"splits": {"test": size}})
+    if spec.views != (1, 1):
+        raise InputError(f"the corruptions need one-view shapes; the recipe has views {spec.views}")
+    # The four classes' shapes only: a recipe with negatives also has `other` in its test split.
+    samples = [sample for sample in (generate_sample(spec, "test", index) for index in range(size))
+               if sample.label < len(CLASSES)]
+    labels = np.array([sample.label for sample in samples])
+    clean = classifier.grids(np.stack([sample.voxels for sample in samples]))
+    results = {"size": size, "seed": seed, "clean": _figures([clean], labels), "families": {}}
+    everything = []
+    for family in chosen:
+        probabilities = []
+        for severity in SEVERITIES:
+            voxel = family.voxel(classifier.voxel, severity)
+            grids = [voxelize(family(sample, severity, stream(seed, family.name, index), spec),
+                              voxel) for index, sample in enumerate(samples)]
+            probabilities.append(classifier.grids(np.stack(grids)))
+        results["families"][family.name] = {"unit": family.unit, "levels": list(family.levels),
+                                            **_figures(probabilities, labels)}
+        everything += probabilities
+    results["corruptions"] = _figures(everything, labels)
+    results["mean_corruption_accuracy"] = float(np.mean(
+        [figures["mean_accuracy"] for figures in results["families"].values()]))
+    return results
+
+
+def _figures(probabilities: list[np.ndarray], labels: np.ndarray) -> dict:
+    """Accuracy of each of the `probabilities` (one array per severity) and, over all of them,
+    its mean, ECE and accuracy per class."""
+    right = [p.argmax(axis=1) == labels for p in probabilities]
+    pooled, repeated = np.concatenate(right), np.tile(labels, len(right))
+    return {"accuracy": [float(r.mean()) for r in right],
+            "mean_accuracy": float(pooled.mean()),
+            "ece": calibration(np.concatenate(probabilities), repeated)["ece"],
+            "per_class": {name: float(pooled[repeated == k].mean()) if (repeated == k).any()
+                          else float("nan") for k, name in enumerate(CLASSES)}}

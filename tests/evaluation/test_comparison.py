@@ -1,0 +1,48 @@
+"""The study comparison's pieces on hand-made rows: per-class recall, mean +- std summaries,
+and its settings checked before anything is measured."""
+
+import pytest
+
+from evaluation.comparison import StudySpec, mean_std, recalls, summary_table, varying_keys
+from shapes import InputError
+
+
+def test_recall_of_each_class_comes_from_its_row_of_the_confusion_matrix():
+    confusion = [[9, 1, 0, 0], [0, 4, 0, 0], [2, 0, 2, 0], [0, 0, 0, 0]]
+    assert recalls(confusion, ["cube", "cylinder", "cone", "sphere"]) == {
+        "recall_cube": 0.9, "recall_cylinder": 1.0, "recall_cone": 0.5, "recall_sphere": None}
+    with_other = recalls([[1, 0, 0, 0, 1]] * 5, ["cube", "cylinder", "cone", "sphere", "other"])
+    assert "recall_other" not in with_other and with_other["recall_cube"] == 0.5
+
+
+def test_mean_and_spread_are_over_the_numbers_only_accuracies_in_percent():
+    assert mean_std([0.9, 0.8, None], "test_accuracy") == "85.0 +- 5.0"
+    assert mean_std([0.9], "real_accuracy") == "90.0"
+    assert mean_std([0.91, 0.95], "open_set_auroc") == "0.930 +- 0.020"
+    assert mean_std([120.0, 140.0], "train_samples_per_s") == "130 +- 10"
+    assert mean_std([972134, 972134], "parameters") == "972,134"
+    assert mean_std([None, float("nan")], "test_accuracy") == ""
+
+
+def test_the_summary_groups_runs_by_the_swept_value_over_their_seeds():
+    rows = [{"run": str(i), "overrides": "", "model": model, "seed": str(seed),
+             "status": "ok", "test_accuracy": accuracy, "recall_cube": accuracy}
+            for i, (model, seed, accuracy) in enumerate(
+                [("thesis", 0, 0.9), ("thesis", 1, 0.8), ("voxnet", 0, 0.7)])]
+    rows.append({"run": "3", "overrides": "", "model": "voxnet", "seed": "1", "status": "failed"})
+    assert varying_keys(rows) == ["model", "seed"]
+    table = summary_table(rows, "model", [], real=False)
+    assert "| thesis | 2 | 85.0 +- 5.0 |" in table
+    assert "| voxnet | 1 | 70.0 |" in table  # the failed run is not counted
+
+
+@pytest.mark.parametrize(("settings", "message"), [
+    ({"corruption_size": -1}, "study.corruption_size=-1 must be 0 or an integer >= 2"),
+    ({"open_set_size": 1}, "study.open_set_size=1 must be 0 or an integer >= 2"),
+    ({"open_set_score": "entropy"}, "unknown score 'entropy'"),
+    ({"baselines": ["ransac"]}, "study.baselines: unknown baseline 'ransac'"),
+    ({"corruptions": 10}, "unknown key study.corruptions"),
+])
+def test_bad_study_settings_are_named(settings, message):
+    with pytest.raises(InputError, match=message):
+        StudySpec.from_config(settings)
