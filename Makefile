@@ -58,7 +58,7 @@ test-fast: setup
 # comparison's tables and figures to docs/results/<study>/. CPU hours: see docs/results.md.
 STUDIES := architectures proportions dataset_size resolution views
 REAL ?= ../shared/real/manifest.csv
-STUDY_MEASURES := study.corruption_size=100 study.open_set_size=200 \
+STUDY_MEASURES := study.corruption_size=50 study.open_set_size=200 \
   $(if $(wildcard $(REAL)),real=$(REAL))
 
 studies: $(addprefix study-,$(STUDIES))

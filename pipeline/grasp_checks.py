@@ -52,8 +52,6 @@ class ScanCheckSpec:
     open_margin: float = 0.02  # the fingers open this much wider than the grasp
     # A face this far from facing the sensor is seen edge-on or not at all.
     hidden_deg: float = 75.0
-    approach_distance: float = 0.1  # the gripper starts this far back along the approach
-    open_margin: float = 0.02  # the fingers open this much wider than the grasp
     max_intruders: int = 3  # other points tolerated in the fingers' path (noise, stray pixels)
     max_candidates: int = 30  # tried per object, best first
 
