@@ -5,9 +5,17 @@
 The batches are generated partial views (their sparsity matters to the sparse first layer), or
 their point sets for a model of points (model=pointnet). The last line is
 `train_samples_per_s=X infer_samples_per_s=Y`.
+
+Before it, the roofline: the model's FLOPs per sample (XLA's count of the dense forward pass with
+native convolutions; a training step as three forward passes, the usual estimate), the rate the
+timed training reaches, and that rate as a fraction of the machine's peak, measured (a large
+float32 matrix product, the best dense kernel XLA has here) and nominal (cores x clock x 64: two
+AVX-512 FMA units of 16 floats).
 """
 
+import os
 import time
+from pathlib import Path
 
 import hydra
 import jax
@@ -53,7 +61,52 @@ def main(config: DictConfig) -> None:
     infer = timed(lambda: predict_step(model, voxels), int(config.steps))
     print(f"model={config.model.name} batch={batch} conv={config.conv} "
           f"fill={np.mean(split.voxels):.3f} devices={jax.device_count()}")
+    flops = forward_flops(config, inputs[:1])
+    reached, measured, nominal = 3 * flops * train, matmul_peak(), nominal_peak()
+    print(f"roofline: {flops / 1e6:.1f} MFLOP per sample forward, {3 * flops / 1e6:.1f} per "
+          f"training sample; training reaches {reached / 1e9:.1f} GFLOP/s, "
+          f"{reached / measured:.0%} of the measured matmul peak ({measured / 1e9:.0f} GFLOP/s)"
+          + (f", {reached / nominal:.0%} of the nominal {nominal / 1e9:.0f}" if nominal else ""))
     print(f"train_samples_per_s={train:.1f} infer_samples_per_s={infer:.1f}")
+
+
+def forward_flops(config: DictConfig, sample: np.ndarray) -> float:
+    """XLA's FLOP count of one sample's forward pass, with native convolutions (the fast CPU
+    kernels are custom calls XLA cannot count)."""
+    model = build_model(OmegaConf.to_container(config.model), grid=int(config.grid),
+                        num_classes=4, rngs=nnx.Rngs(0), conv="native")
+    model.eval()
+    graphdef, state = nnx.split(model)
+    compiled = jax.jit(lambda s, x: nnx.merge(graphdef, s)(x)).lower(state, sample).compile()
+    return float(compiled.cost_analysis()["flops"])
+
+
+def matmul_peak(size: int = 2048, repeats: int = 10) -> float:
+    """FLOP/s of a float32 matrix product on the default device, best of `repeats`."""
+    a = jax.device_put(np.random.default_rng(0).random((size, size), np.float32))
+    product = jax.jit(lambda x: x @ x)
+    jax.block_until_ready(product(a))
+    best = np.inf
+    for _ in range(repeats):
+        started = time.perf_counter()
+        jax.block_until_ready(product(a))
+        best = min(best, time.perf_counter() - started)
+    return 2 * size**3 / best
+
+
+def nominal_peak() -> float | None:
+    """Cores x clock x 64 FLOP per cycle (two AVX-512 FMA units), when on a CPU with AVX-512 and
+    a clock in /proc/cpuinfo; else None."""
+    if jax.default_backend() != "cpu":
+        return None
+    try:
+        info = Path("/proc/cpuinfo").read_text()
+    except OSError:
+        return None
+    clocks = [float(line.split(":")[1]) for line in info.splitlines() if line.startswith("cpu MHz")]
+    if "avx512f" not in info or not clocks:
+        return None
+    return len(os.sched_getaffinity(0)) * max(clocks) * 1e6 * 64
 
 
 if __name__ == "__main__":

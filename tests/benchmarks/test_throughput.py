@@ -1,0 +1,25 @@
+"""benchmarks.throughput's roofline pieces: XLA's FLOP count of a forward pass and the matmul
+peak it is measured against."""
+
+import numpy as np
+from hydra import compose, initialize_config_dir
+
+from benchmarks.throughput import forward_flops, matmul_peak
+from tests.helpers import REPO
+
+
+def _config(*overrides):
+    with initialize_config_dir(str(REPO / "configs"), version_base="1.3"):
+        return compose("throughput", overrides=list(overrides))
+
+
+def test_the_forward_count_grows_with_the_grid_as_the_convolutions_do():
+    small, large = (forward_flops(_config(f"grid={g}"), np.zeros((1, g, g, g), np.float32))
+                    for g in (20, 30))
+    # The first layer dominates: its output grows with the grid's volume, (30/20)^3 = 3.4.
+    assert 2.5 < large / small < 3.6
+    assert 1e8 < large < 2e8  # the thesis net: ~119 MFLOP per 30^3 sample
+
+
+def test_the_matmul_peak_is_a_rate_of_a_dense_product():
+    assert 1e8 < matmul_peak(size=256, repeats=2) < 1e15
