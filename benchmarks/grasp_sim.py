@@ -25,7 +25,7 @@ from pathlib import Path
 import hydra
 import numpy as np
 from hydra.core.hydra_config import HydraConfig
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
 from evaluation.metrics import match, wilson_interval
 from evaluation.report import markdown_table, write_csv, write_text
@@ -41,6 +41,7 @@ from pipeline.scene import PipelineSpec, downsample, process_segmented, segment
 from shapes import CLASSES, InputError
 from shapes.atomic import write_json
 from shapes.scenes import Scene, SceneSpec, make_scene
+from shapes.settings import build
 
 METHODS = ("pipeline", "oracle", "random", "recovery")
 
@@ -212,7 +213,7 @@ def write_strip(path: Path, trials: list, columns: int = 4) -> None:
 
 def run_benchmark(config: DictConfig, trial: TrialSpec) -> tuple[list[dict], list]:
     spec = PipelineSpec.from_config(config)
-    tabletop = _spec(SceneSpec, config.tabletop, "tabletop")
+    tabletop = build(SceneSpec, config.tabletop, "tabletop")
     if config.scenes < 1:
         raise InputError(f"scenes must be >= 1, got {config.scenes}")
     classifier = load_classifier(config.checkpoint, config.rejector)
@@ -226,19 +227,12 @@ def run_benchmark(config: DictConfig, trial: TrialSpec) -> tuple[list[dict], lis
     return rows, shown
 
 
-def _spec(kind, values, group: str):
-    try:
-        return kind(**OmegaConf.to_container(values))
-    except TypeError as error:
-        raise InputError(f"{group}: {error}") from None
-
-
 @hydra.main(version_base="1.3", config_path="../configs", config_name="grasp_sim")
 def main(config: DictConfig) -> None:
     run = Path(HydraConfig.get().runtime.output_dir)
     started = time.perf_counter()
     try:
-        trial = _spec(TrialSpec, config.trial, "trial")
+        trial = build(TrialSpec, config.trial, "trial")
         rows, shown = run_benchmark(config, trial)
     except InputError as error:
         sys.exit(f"error: {error}")

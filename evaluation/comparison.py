@@ -8,7 +8,7 @@ that failed or left no checkpoint is a row with its status, never dropped. `comp
 
 import hashlib
 import json
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
@@ -19,10 +19,11 @@ from evaluation import open_set, report, robustness
 from evaluation.harness import SceneCache, classify_objects, config_paths, progress, recipe_split
 from evaluation.labels import OTHER, read_manifest
 from model.inference import Classifier
-from model.openset import check_score
+from model.openset import SCORES
 from pipeline.scene import PipelineSpec
 from shapes import CLASSES, InputError
 from shapes.atomic import write_json
+from shapes.settings import build
 
 METRICS = ("val_accuracy", "test_accuracy", "time_to_target_s", "train_samples_per_s", "wall_s")
 
@@ -209,24 +210,22 @@ class StudySpec:
     open_set_score: str = "mahalanobis"
     baselines: tuple = ()      # classifiers that do not train, e.g. ("geometric",)
 
+    def __post_init__(self):
+        for name in ("corruption_size", "open_set_size", "open_set_per_family"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 0 or value == 1:
+                raise InputError(f"{name}={value!r} must be 0 or an integer >= 2")
+        if self.open_set_score not in SCORES:
+            raise InputError(f"open_set_score={self.open_set_score!r} is not a score (known: "
+                             f"{', '.join(SCORES)})")
+        for name in self.baselines:
+            if name not in BASELINES:
+                raise InputError(f"baselines: unknown baseline {name!r} (known: "
+                                 f"{', '.join(BASELINES)})")
+
     @classmethod
     def from_config(cls, config) -> "StudySpec":
-        values = dict(config)
-        unknown = set(values) - {f.name for f in fields(cls)}
-        if unknown:
-            raise InputError(f"unknown key study.{sorted(unknown)[0]} (known: "
-                             f"{', '.join(f.name for f in fields(cls))})")
-        spec = cls(**{k: tuple(v) if k == "baselines" else v for k, v in values.items()})
-        for name in ("corruption_size", "open_set_size", "open_set_per_family"):
-            value = getattr(spec, name)
-            if not isinstance(value, int) or value < 0 or value == 1:
-                raise InputError(f"study.{name}={value!r} must be 0 or an integer >= 2")
-        check_score(spec.open_set_score)
-        for name in spec.baselines:
-            if name not in BASELINES:
-                raise InputError(f"study.baselines: unknown baseline {name!r} (known: "
-                                 f"{', '.join(BASELINES)})")
-        return spec
+        return build(cls, config, "study")
 
     def columns(self, real: bool) -> list[str]:
         return [*(["real_accuracy"] if real else []),

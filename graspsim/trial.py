@@ -53,12 +53,12 @@ class TrialSpec:
     def __post_init__(self):
         for name in ("friction", "density", "force", "back", "lift", "approach_s", "close_s",
                      "lift_s", "slip_tolerance", "timestep"):
-            checks.positive(f"trial.{name}", getattr(self, name))
+            checks.positive(name, getattr(self, name))
         for name in ("margin", "hold_s"):
-            checks.non_negative(f"trial.{name}", getattr(self, name))
-        checks.ordered("trial.slip_tolerance", self.slip_tolerance, "trial.lift", self.lift,
+            checks.non_negative(name, getattr(self, name))
+        checks.ordered("slip_tolerance", self.slip_tolerance, "lift", self.lift,
                        strict=True)
-        checks.ordered("trial.timestep", self.timestep, "trial.approach_s", self.approach_s)
+        checks.ordered("timestep", self.timestep, "approach_s", self.approach_s)
 
 
 @dataclass(frozen=True)

@@ -11,7 +11,7 @@ An object's grasp is the best of its candidates that passes the checks against t
 """
 
 import time
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
@@ -29,9 +29,9 @@ from pipeline.io import Cloud, voxel_downsample, write_ply
 from pipeline.reconstruction import fit_primitive
 from pipeline.segmentation import SceneSegments, SceneSpec, segment_scene
 from pipeline.viewer import palette, write_preview, write_scene_html
-from shapes import InputError
 from shapes.atomic import atomic_path, write_json
 from shapes.kinds import RECOVERY_KIND
+from shapes.settings import build
 
 
 @dataclass(frozen=True)
@@ -52,16 +52,7 @@ class PipelineSpec:
         (`scene.tolerance`)."""
         groups = {"scene": SceneSpec, "parts": PartSpec, "gripper": Gripper,
                   "grasp_checks": ScanCheckSpec}
-        values = {}
-        for name, kind in groups.items():
-            given = dict(config.get(name) or {})
-            unknown = set(given) - {f.name for f in fields(kind)}
-            if unknown:
-                raise InputError(f"unknown {name} parameter(s): {', '.join(sorted(unknown))}")
-            try:
-                values[name] = kind(**given)
-            except InputError as error:
-                raise InputError(f"{name}.{error}") from None
+        values = {name: build(kind, config.get(name), name) for name, kind in groups.items()}
         return cls(config.get("voxel_size", cls.voxel_size), **values)
 
 

@@ -32,6 +32,7 @@ from shapes.primitives import PrimitiveSpec
 from shapes.randomize import RandomizeSpec, randomize, scanner_for, streams
 from shapes.rendering import Sample, render_shape
 from shapes.scanner import ScannerSpec
+from shapes.settings import build, plain
 from shapes.voxelize import VoxelSpec
 
 SPLITS = ("train", "val", "test")
@@ -104,20 +105,20 @@ class DatasetSpec:
     @classmethod
     def from_config(cls, config: Mapping) -> "DatasetSpec":
         """A spec from a plain or OmegaConf mapping of some of its fields (the rest default)."""
-        config = _plain(config)
+        config = plain(config)
         nested = {"rim": RimSpec, "primitives": PrimitiveSpec, "scanner": ScannerSpec,
                   "voxel": VoxelSpec, "randomize": RandomizeSpec}
         values = {}
         for name, value in config.items():
             if name not in {f.name for f in dataclasses.fields(cls)}:
                 continue
-            values[name] = _build(nested[name], value, name) if name in nested else value
+            values[name] = build(nested[name], value, name) if name in nested else value
         values = {k: tuple(v) if k in ("views", "negatives") and not isinstance(v, str) else v
                   for k, v in values.items()}
         return cls(**values)
 
     def to_config(self) -> dict:
-        return _plain(dataclasses.asdict(self))
+        return plain(dataclasses.asdict(self))
 
     @property
     def classes(self) -> tuple[str, ...]:
@@ -391,35 +392,3 @@ def _check_writable(out: Path):
         (out / ".write-test").unlink()
     except OSError as error:
         raise InputError(f"cannot write to out={out}: {error.strerror or error}") from None
-
-
-def _build(spec_class, value, name):
-    if not isinstance(value, Mapping):
-        raise InputError(f"{name} must be a mapping, got {value!r}")
-    known = {f.name: f for f in dataclasses.fields(spec_class)}
-    unknown = set(value) - set(known)
-    if unknown:
-        raise InputError(f"unknown key {sorted(unknown)[0]!r} in {name} "
-                         f"(known: {', '.join(known)})")
-    tuples = {n for n, f in known.items() if str(f.type).startswith("tuple")}
-    return spec_class(**{k: tuple(v) if k in tuples else v for k, v in value.items()})
-
-
-def _plain(config):
-    """Plain dicts, lists and scalars from OmegaConf containers, tuples and NumPy scalars."""
-    try:
-        from omegaconf import DictConfig, ListConfig, OmegaConf
-
-        if isinstance(config, DictConfig | ListConfig):
-            config = OmegaConf.to_container(config, resolve=True)
-    except ImportError:
-        pass
-    if isinstance(config, Mapping):
-        return {k: _plain(v) for k, v in config.items()}
-    if isinstance(config, list | tuple):
-        return [_plain(v) for v in config]
-    if isinstance(config, np.generic):
-        return config.item()
-    return config
-
-

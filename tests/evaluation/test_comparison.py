@@ -39,7 +39,7 @@ def test_the_summary_groups_runs_by_the_swept_value_over_their_seeds():
 @pytest.mark.parametrize(("settings", "message"), [
     ({"corruption_size": -1}, "study.corruption_size=-1 must be 0 or an integer >= 2"),
     ({"open_set_size": 1}, "study.open_set_size=1 must be 0 or an integer >= 2"),
-    ({"open_set_score": "entropy"}, "unknown score 'entropy'"),
+    ({"open_set_score": "entropy"}, "study.open_set_score='entropy' is not a score"),
     ({"baselines": ["ransac"]}, "study.baselines: unknown baseline 'ransac'"),
     ({"corruptions": 10}, "unknown key study.corruptions"),
 ])

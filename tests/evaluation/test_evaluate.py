@@ -60,7 +60,7 @@ def test_bad_arguments_get_one_line_errors(tmp_path):
     assert result.returncode == 1 and "error: manifest missing.csv does not exist" in \
         result.stderr
     result, _ = _evaluate(tmp_path, "+scene.typo=1", "calibrate=false")
-    assert result.returncode == 1 and "unknown scene parameter(s): typo" in result.stderr
+    assert result.returncode == 1 and "unknown key scene.typo" in result.stderr
 
 
 def test_metrics_are_strict_json_when_there_is_nothing_to_score(tmp_path):

@@ -77,7 +77,7 @@ def test_friction_holds_the_can_only_when_it_can_carry_its_weight(factor, reason
 
 
 def test_trial_specs_are_checked():
-    with pytest.raises(InputError, match=r"trial\.friction"):
+    with pytest.raises(InputError, match=r"friction must be > 0, got 0"):
         TrialSpec(friction=0)
     with pytest.raises(InputError, match="slip_tolerance"):
         TrialSpec(slip_tolerance=0.2, lift=0.15)

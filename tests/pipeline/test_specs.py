@@ -9,7 +9,7 @@ from tests.helpers import pipeline_spec
 
 def test_pipeline_parameters_are_checked_by_name():
     assert pipeline_spec().scene.normal_radius == 0.01  # the Kinect preset by default
-    with pytest.raises(InputError, match=r"unknown scene parameter.*radius_typo"):
+    with pytest.raises(InputError, match=r"unknown key scene.radius_typo"):
         pipeline_spec("+scene.radius_typo=1")
 
 

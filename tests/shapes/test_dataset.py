@@ -202,7 +202,7 @@ def test_load_split_checks_what_it_reads(small_spec, tmp_path):
     ({"splits": {"train": 0}}, "splits.train must be a positive integer"),
     ({"splits": {"holdout": 5}}, "unknown split 'holdout'"),
     ({"voxel": {"size": 6}}, "voxel.size must be an integer >= 8"),
-    ({"voxel": {"resolution": 6}}, "unknown key 'resolution' in voxel"),
+    ({"voxel": {"resolution": 6}}, "unknown key voxel.resolution"),
     ({"seed": -1}, "seed must be a non-negative integer"),
     ({"views": [0, 2]}, "views must be a range"),
 ])

@@ -1,0 +1,45 @@
+"""Settings dataclasses built from config mappings, with one-line errors naming what is wrong."""
+
+import dataclasses
+from collections.abc import Mapping
+
+import numpy as np
+
+from shapes import InputError
+
+
+def build(kind, values, group: str):
+    """`kind(**values)` for a dataclass of settings (`values` a plain or OmegaConf mapping, None
+    for the defaults): a key `kind` has not, or a value its own checks refuse, is an InputError
+    naming `group.key`; lists become tuples for its tuple fields."""
+    values = {} if values is None else plain(values)
+    if not isinstance(values, Mapping):
+        raise InputError(f"{group} must be a mapping, got {values!r}")
+    known = {f.name: f for f in dataclasses.fields(kind)}
+    for key in values:
+        if key not in known:
+            raise InputError(f"unknown key {group}.{key} (known: {', '.join(known)})")
+    tuples = {n for n, f in known.items() if str(f.type).startswith("tuple")}
+    try:
+        return kind(**{k: tuple(v) if k in tuples and isinstance(v, list) else v
+                       for k, v in values.items()})
+    except InputError as error:
+        raise InputError(f"{group}.{error}") from None
+
+
+def plain(config):
+    """Plain dicts, lists and scalars from OmegaConf containers, tuples and NumPy scalars."""
+    try:
+        from omegaconf import DictConfig, ListConfig, OmegaConf
+
+        if isinstance(config, DictConfig | ListConfig):
+            config = OmegaConf.to_container(config, resolve=True)
+    except ImportError:
+        pass
+    if isinstance(config, Mapping):
+        return {k: plain(v) for k, v in config.items()}
+    if isinstance(config, list | tuple):
+        return [plain(v) for v in config]
+    if isinstance(config, np.generic):
+        return config.item()
+    return config
