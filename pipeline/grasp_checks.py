@@ -53,7 +53,7 @@ class ScanCheckSpec:
     # A face this far from facing the sensor is seen edge-on or not at all.
     hidden_deg: float = 75.0
     max_intruders: int = 3  # other points tolerated in the fingers' path (noise, stray pixels)
-    max_candidates: int = 30  # tried per object, best first
+    max_candidates: int = 300  # tried per object, best first
 
     def __post_init__(self):
         for name in ("surface_tolerance", "approach_distance"):

@@ -30,7 +30,6 @@ from shapes.kinds.base import ContactPair
 from shapes.primitives import Primitive
 
 MAX_TILT_DEG = 30.0
-SLIDE_STEPS = 2  # each way, in half pads
 SUPPORT_CLEARANCE = 0.003  # m between the pads and the support the object rests on
 
 
@@ -129,11 +128,13 @@ def approach_options(points: np.ndarray, up) -> list[np.ndarray]:
     return [*above, level, -level]
 
 
-def slides(primitive: Primitive, points: np.ndarray, up, step: float,
-           steps: int = SLIDE_STEPS) -> list[np.ndarray]:
-    """The pair shifted across its grasp line by up to `steps` times `step` each way, along the
-    approach from above or level across it; only the shifts that leave both contacts on the
-    primitive's surface (a box face's, a cylinder's side along its axis). Nearest first."""
+def slides(primitive: Primitive, points: np.ndarray, up, step: float) -> list[np.ndarray]:
+    """The pair shifted across its grasp line by multiples of `step` each way, along the approach
+    from above or level across it, as far as the primitive reaches: only the shifts that leave
+    both contacts on its surface (a box face's, a cylinder's side along its axis). Nearest
+    first, so that where a face is hidden (behind a neighbour) a pad can still find where it is
+    seen."""
+    steps = int(np.ceil(float(primitive.dims.max()) / 2 / step))
     line = points[1] - points[0]
     down = approach_direction(points, up)
     across = [down, np.cross(line / np.linalg.norm(line), down)]

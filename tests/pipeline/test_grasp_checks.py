@@ -134,3 +134,22 @@ def test_a_finger_coming_down_on_the_object_itself_blocks_the_approach():
     lid = _rectangle(2, 0.09, (-0.06, -0.05), (0.03, 0.05))
     view = ScanView(np.concatenate([_box_scan(), lid]), _table(), VIEWPOINT)
     assert check_grasp(_across_x_from_above(box), view, GRIPPER, SPEC).failed == "clearance"
+
+
+def test_a_face_hidden_in_the_middle_by_a_neighbour_is_gripped_where_it_is_seen():
+    # A 25 x 5 x 19 cm box standing broadside to the sensor, a neighbour in front of it hiding
+    # the middle of its front face (as two boxes in the real scenes): the pads slide along the
+    # faces until the front one lands on measured surface, at its seen ends or under the top
+    # face's measured edge.
+    box = _box((0.25, 0.05, 0.19))
+    front = _rectangle(1, -0.025, (-0.125, 0.0), (0.125, 0.19))
+    scan = np.concatenate([_rectangle(2, 0.19, (-0.125, -0.025), (0.125, 0.025)),
+                           front[np.abs(front[:, 0]) > 0.09],
+                           _rectangle(0, -0.125, (-0.025, 0.0), (0.025, 0.19))])
+    neighbour = _rectangle(1, -0.1, (-0.08, 0.0), (0.08, 0.2))
+    view = ScanView(scan, np.concatenate([_table(), neighbour]), VIEWPOINT)
+    chosen = choose_grasp(ranked_grasps(box, UP, box.translation, GRIPPER), view, GRIPPER, SPEC)
+    assert np.isclose(chosen.grasp.width, 0.05) and chosen.pads == ("seen", "seen")
+    assert chosen.failures[0] == "no_surface_under_pad"  # the central candidates came first
+    contacts = chosen.grasp.points
+    assert np.all(np.abs(contacts[:, 0]) > 0.08) or np.all(contacts[:, 2] > 0.19 - 0.02)
