@@ -246,7 +246,7 @@ class Measurer:
 
     def run(self, name: str, folder: Path) -> dict:
         """The measures of a finished run's best checkpoint."""
-        return self._kept(name, folder / "metrics.json",
+        return self._kept(name, (folder / "metrics.json").read_text(),
                           lambda: self.measure(Classifier(folder, rejector=None), folder))
 
     def baseline(self, name: str, recipe_run: Path, keys: list[str]) -> dict:
@@ -271,7 +271,8 @@ class Measurer:
 
         return {"run": name, "status": "ok", "overrides": f"baseline={name} (no training)",
                 **{k: name if k != "seed" else "" for k in keys},
-                **self._kept(name, recipe_run / "metrics.json", figures)}
+                **self._kept(name, json.dumps(classifier.record["dataset"], sort_keys=True),
+                             figures)}
 
     def measure(self, classifier, checkpoint) -> dict:
         study, out = self.study, {"parameters": parameter_count(classifier)}
@@ -296,8 +297,10 @@ class Measurer:
                                                    for f in figures["families"].values()]))
         return out
 
-    def _kept(self, name: str, source: Path, compute) -> dict:
-        key = hashlib.sha256(json.dumps([source.read_text(), asdict(self.study),
+    def _kept(self, name: str, source: str, compute) -> dict:
+        """compute(), or what it gave before from the same `source` (what the measures are of:
+        a run's metrics, a baseline's recipe) and settings."""
+        key = hashlib.sha256(json.dumps([source, asdict(self.study),
                                          [str(o.cloud) for o in self.objects]]).encode()
                              ).hexdigest()
         kept = self.folder / (name.replace("/", "_") + ".json")
