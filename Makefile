@@ -66,7 +66,7 @@ studies: $(addprefix study-,$(STUDIES))
 study-%: setup
 	$(PY) train.py -m study=$*
 	$(PY) evaluate.py sweep=multirun/study/$* $(STUDY_MEASURES) hydra.run.dir=outputs/study/$* \
-	  $(if $(filter architectures,$*),'study.baselines=[geometric]')
+	  $(if $(filter architectures,$*),'study.baselines=[geometric,default]')
 	mkdir -p docs/results/$*
 	cp outputs/study/$*/comparison.md outputs/study/$*/comparison.csv outputs/study/$*/*.png \
 	  docs/results/$*/

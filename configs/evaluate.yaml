@@ -17,7 +17,8 @@ study:                # with sweep=: what each finished run is measured on besid
   open_set_size: 0    # shapes for benchmarks.open_set's AUROC over the negative families (0: not)
   open_set_per_family: 30
   open_set_score: mahalanobis
-  baselines: []       # classifiers that do not train, rows beside the runs: [geometric]
+  baselines: []       # classifiers the sweep does not train, rows beside its runs: geometric,
+                      # default (the shipped checkpoint) or a run folder: [geometric, default]
 synthetic:            # what is generated when neither test nor real is given
   test_size: 400      # shapes of the recipe's test split
   scenes: 5           # shapes.scenes scenes (3 objects each)

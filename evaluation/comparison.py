@@ -20,6 +20,7 @@ from evaluation.harness import SceneCache, classify_objects, config_paths, progr
 from evaluation.labels import OTHER, read_manifest
 from model.inference import Classifier
 from model.openset import SCORES
+from pipeline.geometric import GEOMETRIC
 from pipeline.scene import PipelineSpec
 from shapes import CLASSES, InputError
 from shapes.atomic import write_json
@@ -208,7 +209,9 @@ class StudySpec:
     open_set_size: int = 0     # validation and test shapes for the open-set AUROC
     open_set_per_family: int = 30
     open_set_score: str = "mahalanobis"
-    baselines: tuple = ()      # classifiers that do not train, e.g. ("geometric",)
+    # Classifiers the sweep does not train, rows beside its runs: geometric, default (the
+    # shipped checkpoint) or a run folder.
+    baselines: tuple = ()
 
     def __post_init__(self):
         for name in ("corruption_size", "open_set_size", "open_set_per_family"):
@@ -219,9 +222,8 @@ class StudySpec:
             raise InputError(f"open_set_score={self.open_set_score!r} is not a score (known: "
                              f"{', '.join(SCORES)})")
         for name in self.baselines:
-            if name not in BASELINES:
-                raise InputError(f"baselines: unknown baseline {name!r} (known: "
-                                 f"{', '.join(BASELINES)})")
+            if not isinstance(name, str) or not name:
+                raise InputError(f"baselines: {name!r} is not a classifier's name")
 
     @classmethod
     def from_config(cls, config) -> "StudySpec":
@@ -231,9 +233,6 @@ class StudySpec:
         return [*(["real_accuracy"] if real else []),
                 *(["corruption_accuracy"] if self.corruption_size else []),
                 *(["open_set_auroc"] if self.open_set_size else []), "parameters"]
-
-
-BASELINES = ("geometric",)
 
 
 class Measurer:
@@ -252,10 +251,14 @@ class Measurer:
     def baseline(self, name: str, recipe_run: Path, keys: list[str]) -> dict:
         """A row for the baseline `name` on the recipe of a finished run: accuracy and per-class
         recall on as many shapes of its test split as the runs were tested on, and the measures
-        (no open-set AUROC: a rejector scores a network's logits and features)."""
+        (for geometric no open-set AUROC: a rejector scores a network's logits and features)."""
         from pipeline.classify import load_classifier
 
         classifier = load_classifier(name, rejector=None)
+        if tuple(classifier.record["classes"]) != CLASSES:
+            raise InputError(f"study.baselines: {name} tells {classifier.record['classes']}, "
+                             f"not the four classes")
+        checkpoint = None if name == GEOMETRIC else name
         classifier.record = classifier.record | {
             "dataset": Classifier(recipe_run, rejector=None).record["dataset"]}
         size = int(np.sum(json.loads((recipe_run / "metrics.json").read_text())["confusion"]))
@@ -267,11 +270,11 @@ class Measurer:
             np.add.at(matrix, (split.labels, predicted), 1)
             return {"test_accuracy": float(np.mean(predicted == split.labels)),
                     "confusion": matrix.tolist(), **recalls(matrix, CLASSES),
-                    **self.measure(classifier, None)}
+                    **self.measure(classifier, checkpoint)}
 
         return {"run": name, "status": "ok", "overrides": f"baseline={name} (no training)",
                 **{k: name if k != "seed" else "" for k in keys},
-                **self._kept(name, json.dumps(classifier.record["dataset"], sort_keys=True),
+                **self._kept(name, json.dumps(classifier.record, sort_keys=True, default=str),
                              figures)}
 
     def measure(self, classifier, checkpoint) -> dict:

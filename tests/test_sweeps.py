@@ -59,11 +59,11 @@ def test_the_comparison_has_a_row_per_run_and_a_figure_per_axis(joblib_sweep):
 def test_a_study_comparison_measures_each_run_once_beside_the_geometric_baseline(joblib_sweep):
     tmp_path, _ = joblib_sweep
     study = ("study.corruption_size=2", "study.open_set_size=8", "study.open_set_per_family=2",
-             "study.baselines=[geometric]")
+             "study.baselines=[geometric,default]")
     result = _compare(tmp_path, tmp_path / "sweep", *study, name="study")
     assert result.returncode == 0, result.stderr
     rows = list(csv.DictReader((tmp_path / "study" / "comparison.csv").open()))
-    runs, [baseline] = rows[:4], rows[4:]
+    runs, [baseline, shipped] = rows[:4], rows[4:]
     for row in runs:
         assert 0 <= float(row["corruption_accuracy"]) <= 1
         assert 0 <= float(row["open_set_auroc"]) <= 1
@@ -71,11 +71,13 @@ def test_a_study_comparison_measures_each_run_once_beside_the_geometric_baseline
     assert (baseline["run"], baseline["model"], baseline["proportions"]) == ("geometric",) * 3
     assert float(baseline["test_accuracy"]) > 0.5  # fitted shapes need no training
     assert baseline["open_set_auroc"] == "" and baseline["parameters"] == ""
+    assert shipped["run"] == "default" and float(shipped["test_accuracy"]) > 0.9
+    assert 0 <= float(shipped["open_set_auroc"]) <= 1 and int(shipped["parameters"]) > 1000
     summary = (tmp_path / "study" / "comparison.md").read_text()
     assert "### By model" in summary and "### By proportions" in summary
     assert "| geometric | 1 |" in summary
     kept = {p.name: p.stat().st_mtime_ns for p in (tmp_path / "study" / "measures").iterdir()}
-    assert len(kept) == 5
+    assert len(kept) == 6
     again = _compare(tmp_path, tmp_path / "sweep", *study, name="study")
     assert again.returncode == 0, again.stderr
     assert kept == {p.name: p.stat().st_mtime_ns

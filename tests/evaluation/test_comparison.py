@@ -40,7 +40,7 @@ def test_the_summary_groups_runs_by_the_swept_value_over_their_seeds():
     ({"corruption_size": -1}, "study.corruption_size=-1 must be 0 or an integer >= 2"),
     ({"open_set_size": 1}, "study.open_set_size=1 must be 0 or an integer >= 2"),
     ({"open_set_score": "entropy"}, "study.open_set_score='entropy' is not a score"),
-    ({"baselines": ["ransac"]}, "study.baselines: unknown baseline 'ransac'"),
+    ({"baselines": [""]}, "study.baselines: '' is not a classifier's name"),
     ({"corruptions": 10}, "unknown key study.corruptions"),
 ])
 def test_bad_study_settings_are_named(settings, message):
