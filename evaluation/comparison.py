@@ -303,7 +303,8 @@ class Measurer:
     def _kept(self, name: str, source: str, compute) -> dict:
         """compute(), or what it gave before from the same `source` (what the measures are of:
         a run's metrics, a baseline's recipe) and settings."""
-        key = hashlib.sha256(json.dumps([source, asdict(self.study),
+        settings = asdict(self.study) | {"baselines": None}  # which rows, not how measured
+        key = hashlib.sha256(json.dumps([source, settings,
                                          [str(o.cloud) for o in self.objects]]).encode()
                              ).hexdigest()
         kept = self.folder / (name.replace("/", "_") + ".json")
