@@ -172,10 +172,13 @@ def on_surface(primitive: Primitive, points: np.ndarray) -> bool:
     return primitive.surface_distance(points).max() <= 1e-9 * max(float(primitive.dims.max()), 1)
 
 
-def ranked_grasps(primitive: Primitive, up, mass_centre,
-                  gripper: Gripper = Gripper()) -> list[Grasp]:
+def ranked_grasps(primitive: Primitive, up, mass_centre, gripper: Gripper = Gripper(),
+                  viewpoint=None) -> list[Grasp]:
     """Every candidate pair, slid and approached each way, moved within the fingers' reach,
-    scored; best first (ties keep the unshifted pair and the approach from above first)."""
+    scored; best first. Among equal scores (a cylinder's diameters, a box's pairs through its
+    centre), with the sensor's `viewpoint`, the line most across the line of sight comes first:
+    its pads land on the silhouette, where one view measures the surface, not one in front and
+    one behind; other ties keep the unshifted pair and the approach from above first."""
     support = float(np.min(primitive.mesh()[0] @ (np.asarray(up, float) / np.linalg.norm(up))))
     placed = [(reached, normals, approach)
               for points, normals in candidates(primitive, up, mass_centre)
@@ -188,7 +191,18 @@ def ranked_grasps(primitive: Primitive, up, mass_centre,
                     scores.setdefault(points.tobytes() + normals.tobytes(),
                                       score(points, normals, mass_centre, gripper)), approach)
               for points, normals, approach in placed]
-    return sorted(grasps, key=lambda g: -g.score)
+    if viewpoint is None:
+        return sorted(grasps, key=lambda g: -g.score)
+    return sorted(grasps, key=lambda g: (-round(g.score, 6),
+                                         round(along_sight(g, viewpoint), 2)))
+
+
+def along_sight(grasp: Grasp, viewpoint) -> float:
+    """|cos| of the angle between the grasp line and the line of sight to its middle."""
+    sight = np.asarray(viewpoint, float) - grasp.points.mean(axis=0)
+    line = grasp.points[1] - grasp.points[0]
+    return abs(float(line @ sight)) / max(float(np.linalg.norm(line) * np.linalg.norm(sight)),
+                                          1e-12)
 
 
 def best_grasp(primitive: Primitive, up, mass_centre, gripper: Gripper = Gripper()) -> Grasp | None:

@@ -91,3 +91,16 @@ def test_no_pad_reaches_down_to_the_support():
                       np.array([[0, 0, 1], [0, 1, 0], [-1, 0, 0]], float), np.array([0, 0, 0.01]))
     for grasp in ranked_grasps(lying, UP, lying.translation):
         assert grasp.points[:, 2].min() - Gripper().pad_size / 2 >= 0.003 - 1e-9
+
+
+def test_with_the_sensor_known_equal_grasps_go_across_its_line_of_sight_first():
+    cylinder = Primitive("cylinder", np.array([0.08, 0.08, 0.2]), np.eye(3),
+                         np.array([0, 0, 0.1]))
+    for viewpoint in ([0.0, -1.0, 0.8], [1.0, 0.0, 0.8], [0.7, 0.7, 0.8]):
+        first = ranked_grasps(cylinder, UP, cylinder.translation, viewpoint=viewpoint)[0]
+        line = (first.points[1] - first.points[0]) / first.width
+        sight = np.array(viewpoint) - first.points.mean(axis=0)
+        level = sight - (sight @ UP) * UP
+        # Six diameters, 30 degrees apart: the first is within 15 degrees of across the view.
+        assert abs(line @ level) / np.linalg.norm(level) <= np.sin(np.radians(15)) + 1e-9
+        assert np.isclose(first.score, ranked_grasps(cylinder, UP, cylinder.translation)[0].score)
