@@ -18,6 +18,7 @@ from jax.tree_util import tree_leaves as jax_leaves
 from evaluation import open_set, report, robustness
 from evaluation.harness import SceneCache, classify_objects, config_paths, progress, recipe_split
 from evaluation.labels import OTHER, read_manifest
+from evaluation.metrics import per_class, summary
 from model.inference import Classifier
 from model.openset import SCORES
 from pipeline.geometric import GEOMETRIC
@@ -63,12 +64,13 @@ def sweep_runs(folder) -> list[dict]:
 
 
 def recalls(confusion, classes) -> dict:
-    """recall_<class> of each of the four classes from a test confusion matrix."""
+    """recall_<class> of each of the four classes from a confusion matrix (None for a class with
+    no shape)."""
     if confusion is None or not len(confusion):
         return {}
-    matrix = np.asarray(confusion)
-    return {f"recall_{name}": float(matrix[i, i] / matrix[i].sum()) if matrix[i].sum() else None
-            for i, name in enumerate(classes) if name in CLASSES}
+    figures = per_class(np.asarray(confusion), classes)
+    return {f"recall_{name}": None if np.isnan(figures[name]["recall"])
+            else figures[name]["recall"] for name in CLASSES if name in figures}
 
 
 def varying_keys(rows: list[dict]) -> list[str]:
@@ -145,14 +147,15 @@ def compare(config, run: Path) -> list[dict]:
         if not finished:
             raise InputError(f"study.baselines: no finished run whose recipe {name} could use")
         rows.append(measured.baseline(name, finished[0], keys))
+    measures = study.columns(bool(objects))
     columns = ["run", "status", *keys, "val_accuracy", "test_accuracy", "time_to_target_s",
-               "train_samples_per_s", "wall_s", *study.columns(bool(objects)),
+               "train_samples_per_s", "wall_s", *measures,
                *(f"recall_{c}" for c in CLASSES),
                *((f"real_recall_{c}" for c in CLASSES) if objects else ())]
     report.write_csv(run / "comparison.csv", rows, columns)
-    shown = columns[:columns.index("wall_s") + 1 + len(study.columns(bool(objects)))]
+    shown = columns[:columns.index("wall_s") + 1 + len(measures)]
     table = report.markdown_table(shown, [[r.get(c, "") for c in shown] for r in rows])
-    summaries = [summary_table(rows, key, study.columns(bool(objects)), bool(objects))
+    summaries = [summary_table(rows, key, measures, bool(objects))
                  for key in keys if key != "seed"]
     report.write_text(run / "comparison.md", "\n".join([*summaries, table]))
     lines = [f"# Sweep {config.sweep}\n", f"{len(rows)} runs, "
@@ -265,12 +268,11 @@ class Measurer:
 
         def figures():
             split = recipe_split(classifier.record, "test", size)
-            predicted = classifier.grids(split.voxels).argmax(axis=1)
-            matrix = np.zeros((len(CLASSES), len(CLASSES)), int)
-            np.add.at(matrix, (split.labels, predicted), 1)
-            return {"test_accuracy": float(np.mean(predicted == split.labels)),
-                    "confusion": matrix.tolist(), **recalls(matrix, CLASSES),
-                    **self.measure(classifier, checkpoint)}
+            probabilities = classifier.grids(split.voxels)
+            test = summary([CLASSES[i] for i in split.labels],
+                           [CLASSES[i] for i in probabilities.argmax(axis=1)], probabilities)
+            return {"test_accuracy": test["accuracy"], "confusion": test["confusion"],
+                    **recalls(test["confusion"], CLASSES), **self.measure(classifier, checkpoint)}
 
         return {"run": name, "status": "ok", "overrides": f"baseline={name} (no training)",
                 **{k: name if k != "seed" else "" for k in keys},
@@ -283,6 +285,7 @@ class Measurer:
             found, _ = classify_objects(self.objects, classifier, self.cache, progress("object"))
             four = [r for r in found if r["true"] != OTHER]
             out["real_accuracy"] = float(np.mean([r["pred"] == r["true"] for r in four]))
+            # Not from a confusion matrix: an object sent to recovery (`unknown`) is a miss.
             for name in CLASSES:
                 some = [r["pred"] == name for r in four if r["true"] == name]
                 out[f"real_recall_{name}"] = float(np.mean(some)) if some else None
