@@ -2,7 +2,8 @@
 
 The first guess comes from the moment-of-inertia frame (`shapes.kinds.base.inertia_frame`, after
 PCL's MomentOfInertiaEstimation), one or more per kind; least squares on the distance to the ideal
-surface then refines pose and the kind's free sizes (the thesis' future work). Fits are
+surface then refines pose and the kind's free sizes (the thesis' future work), and the kind draws
+in what the points leave free (`Kind.hug`: a box's hidden faces). Fits are
 `shapes.primitives.Primitive`s, so they share the generator's surface distance and meshes.
 """
 
@@ -37,7 +38,8 @@ def fit_primitive(kind: str, points: np.ndarray, refine: bool = True,
     points = check_points(points)
     fits = []
     for guess in initial_fits(kind, points):
-        primitive = _refine(guess, points, max_nfev) if refine and len(points) >= 10 else guess
+        primitive = (guess.shape.hug(_refine(guess, points, max_nfev), points)
+                     if refine and len(points) >= 10 else guess)
         residual = float(np.sqrt(np.mean(primitive.surface_distance(points) ** 2)))
         fits.append(Fit(primitive, residual))
     return min(fits, key=lambda fit: fit.residual)

@@ -103,6 +103,12 @@ class Kind(ShapeKind):
     def dims_from_sizes(self, sizes: np.ndarray) -> np.ndarray:
         """The inverse of `free_sizes`."""
 
+    def hug(self, primitive, points: np.ndarray):
+        """The fitted primitive drawn in to where `points` say it ends, for a kind whose least
+        squares leaves a hidden side free (a box's back face: no point pulls it in); others
+        are kept as fitted."""
+        return primitive
+
     @abstractmethod
     def parameters(self, primitive) -> dict:
         """The primitive in this kind's own terms (lists, metres; angles in degrees)."""

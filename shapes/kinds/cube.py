@@ -35,6 +35,17 @@ class Cube(Kind):
     def dims_from_sizes(self, sizes):
         return sizes
 
+    def hug(self, primitive, points):
+        """Each face that no point reaches moved in to the points' extent along its axis: one
+        view sees at most three faces, and the fit's surface distance is as small with the
+        others anywhere beyond the points. A face with points keeps its place (noise puts
+        points on both sides of it)."""
+        local = primitive.to_local(points)
+        half = primitive.dims / 2
+        low, high = np.maximum(-half, local.min(axis=0)), np.minimum(half, local.max(axis=0))
+        centre = primitive.translation + primitive.rotation @ ((low + high) / 2)
+        return type(primitive)(primitive.kind, high - low, primitive.rotation, centre)
+
     def parameters(self, primitive):
         """Centre, axes (rows) and size along each."""
         return {"centre": primitive.translation.tolist(), "axes": primitive.rotation.T.tolist(),

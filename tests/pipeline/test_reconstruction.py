@@ -4,7 +4,9 @@ import pytest
 from pipeline.reconstruction import fit_primitive
 from shapes import CLASSES
 from shapes.dataset import DatasetSpec, RimSpec, render_shape
+from shapes.kinds import get_kind
 from shapes.kinds.base import inertia_frame
+from shapes.primitives import Primitive
 from shapes.scanner import ScannerSpec
 
 CLEAN = DatasetSpec(rim=RimSpec(probability=0.0), views=(3, 3),
@@ -47,3 +49,35 @@ def test_fits_recover_generated_primitives(kind):
     assert centre < 0.1 and size < 0.25 and residual < 0.02
     if kind in ("cylinder", "cone"):
         assert axis > np.cos(np.radians(10))
+
+
+def test_a_box_is_drawn_in_to_its_points_where_a_face_has_none():
+    """Points on the front, top and a side of a box: the fitted box as drawn too deep, too tall
+    and too long keeps its seen faces (points on both sides of them) and brings the others in."""
+    rng = np.random.default_rng(0)
+    half = np.array([0.10, 0.05, 0.03])
+    faces = [np.c_[rng.uniform(-1, 1, (300, 2)) * half[:2], np.full(300, half[2])],  # front
+             np.c_[rng.uniform(-1, 1, 300) * half[0], np.full(300, half[1]),
+                   rng.uniform(-1, 1, 300) * half[2]],  # top
+             np.c_[np.full(300, half[0]), rng.uniform(-1, 1, (300, 2)) * half[1:]]]  # side
+    points = np.concatenate(faces) + rng.normal(0, 0.001, (900, 3))
+    beyond = np.array([0.04, 0.02, 0.03])
+    drawn = Primitive("cube", 2 * half + beyond, np.eye(3), -beyond / 2)
+    hugged = get_kind("cube").hug(drawn, points)
+    low, high = hugged.translation - hugged.dims / 2, hugged.translation + hugged.dims / 2
+    assert np.allclose(high, half, atol=1e-12)  # each seen face kept
+    assert np.allclose(low, -half, atol=0.004)  # the back, bottom and far side brought in
+
+
+def test_a_single_view_fit_ends_where_the_box_s_points_do():
+    """One view of generated boxes: no face of the fitted box lies beyond the points (the
+    least squares alone leaves the hidden faces wherever it started them)."""
+    view = DatasetSpec(rim=RimSpec(probability=0.0), views=(1, 1),
+                       scanner=ScannerSpec(noise=False, dropout=0.0, grazing_deg=90.0))
+    for seed in range(6):
+        points = render_shape("cube", np.random.default_rng(seed), view).points.astype(float)
+        fit = fit_primitive("cube", points).primitive
+        local = fit.to_local(points)
+        reach = 0.005 * fit.dims.max()
+        assert np.all(local.max(axis=0) >= fit.dims / 2 - reach)
+        assert np.all(local.min(axis=0) <= -fit.dims / 2 + reach)
