@@ -3,8 +3,8 @@
 Normals with their surface variation (PCL's curvature), Difference of Normals, Euclidean cluster
 extraction and region growing with PCL's semantics, the thesis' background test (a cluster whose
 normals are mostly aligned is the support surface), and the split of touching objects at concave
-creases (after Stein et al.'s LCCP, 2014), and the join of an object's pieces that an object in
-front of it cut apart.
+creases (after Stein et al.'s LCCP, 2014), and the joins of an object's pieces that an object in
+front of it cut apart or that the sensor lost the rim between.
 """
 
 from dataclasses import dataclass
@@ -162,7 +162,9 @@ class SceneSpec:
     (points) stay with their neighbour (a face that a crease cut off an object is no object).
     occluded_gap, hidden: pieces of separate clusters closer than occluded_gap whose gap is, for at
     least the fraction `hidden` of it, behind a third object seen from the sensor are one object
-    cut apart by that occluder (`join_occluded`).
+    cut apart by that occluder (`join_occluded`). convex_gap, convex: objects farther apart than
+    tolerance and closer than convex_gap whose nearest point pairs meet convexly, for at least the
+    fraction `convex` of them, are one object whose rim the sensor lost (`join_convex`; 0: never).
     """
 
     normal_radius: float = 0.01
@@ -183,6 +185,8 @@ class SceneSpec:
     concave_deg: float = 10.0
     occluded_gap: float = 0.15
     hidden: float = 0.75
+    convex_gap: float = 0.04
+    convex: float = 0.6
 
     def __post_init__(self):
         for name in ("normal_radius", "don_radius", "tolerance", "split_curvature",
@@ -192,7 +196,8 @@ class SceneSpec:
                        strict=True)
         checks.non_negative("margin", self.margin)
         checks.non_negative("min_height", self.min_height)
-        for name in ("don_max", "aligned", "hidden"):
+        checks.non_negative("convex_gap", self.convex_gap)
+        for name in ("don_max", "aligned", "hidden", "convex"):
             checks.fraction(name, getattr(self, name))
         for name in ("aligned_deg", "split_smoothness_deg", "concave_deg"):
             checks.angle(name, getattr(self, name))
@@ -218,7 +223,7 @@ def segment_scene(points: np.ndarray, spec: SceneSpec = SceneSpec(),
     """Difference of Normals, Euclidean clusters of the smooth points, the support surface as the
     largest cluster that passes the background test, and objects as the clusters of what lies
     above its plane (fitted to it), cut at concave creases, the pieces that rise min_height above
-    it kept and those that an occluder cut apart joined again.
+    it kept and those that an occluder cut apart or whose rim the sensor lost joined again.
     """
     normals = estimate_normals(points, spec.normal_radius, viewpoint, max_neighbours=40)
     large = estimate_normals(points, spec.don_radius, viewpoint, max_neighbours=200)
@@ -246,6 +251,7 @@ def segment_scene(points: np.ndarray, spec: SceneSpec = SceneSpec(),
               for group in pieces]
     objects = join_occluded(points, pieces, viewpoint, spec.tolerance, spec.occluded_gap,
                             spec.hidden)
+    objects = join_convex(points, normals, objects, spec.tolerance, spec.convex_gap, spec.convex)
     return SceneSegments(normals, background, up, sorted(objects, key=len, reverse=True))
 
 
@@ -316,6 +322,54 @@ def join_occluded(points: np.ndarray, pieces: list[list[np.ndarray]], viewpoint,
             if view.behind(across, others, tolerance).mean() >= hidden:
                 joined.append((gaps[ends[0]], a, b))
     return _join_pairs(flat, sorted(joined))
+
+
+CONVEX_PAIRS = 20  # join_convex: the closest point pairs across a gap that are tested
+
+
+def join_convex(points: np.ndarray, normals: Normals, objects: list[np.ndarray],
+                tolerance: float, convex_gap: float, convex: float) -> list[np.ndarray]:
+    """The objects (indices into `points`) with those joined whose gap is wider than `tolerance`
+    and narrower than `convex_gap` and whose CONVEX_PAIRS nearest point pairs across it meet
+    convexly, (n_a - n_b) . (a - b) >= 0, for at least the fraction `convex` of them.
+
+    A depth camera loses the pixels along a depth edge: a can's top and its side, a bowl's rim
+    and its inside come out as separate clusters, but they fold outward into each other, as the
+    faces of one convex object do. Two objects side by side or stacked face each other across
+    their gap, a concave fold (split_concave's test across a crease). Objects closer than
+    `tolerance` were one cluster, and split_concave has judged their border. Narrowest gap first,
+    each object in one join at most.
+    """
+    from scipy.spatial import cKDTree
+
+    trees = [cKDTree(points[index]) for index in objects]
+    joins = []
+    for a in range(len(objects)):
+        for b in range(a + 1, len(objects)):
+            gaps, pairs = _nearest_pairs(points, objects[a], objects[b], trees[a], trees[b],
+                                         convex_gap)
+            if not len(gaps) or gaps[0] <= tolerance:
+                continue
+            ia, ib = pairs.T
+            folds = np.einsum("ij,ij->i", normals.vectors[ia] - normals.vectors[ib],
+                              points[ia] - points[ib])
+            if np.mean(folds >= 0) >= convex:
+                joins.append((gaps[0], a, b))
+    return _join_pairs(objects, sorted(joins))
+
+
+def _nearest_pairs(points, a, b, tree_a, tree_b, within: float) -> tuple[np.ndarray, np.ndarray]:
+    """The CONVEX_PAIRS closest (point of a, point of b) pairs closer than `within`, nearest
+    first, found from both sides (the same whichever is a): their distances and indices."""
+    to_a, in_a = tree_a.query(points[b], distance_upper_bound=within)
+    to_b, in_b = tree_b.query(points[a], distance_upper_bound=within)
+    found_a, found_b = np.isfinite(to_a), np.isfinite(to_b)
+    gaps = np.r_[to_a[found_a], to_b[found_b]]
+    pairs = np.r_[np.c_[a[in_a[found_a]], b[found_a]], np.c_[a[found_b], b[in_b[found_b]]]]
+    order = np.lexsort((pairs[:, 1], pairs[:, 0], gaps))
+    gaps, pairs = gaps[order], pairs[order]
+    keep = np.sort(np.unique(pairs, axis=0, return_index=True)[1])[:CONVEX_PAIRS]
+    return gaps[keep], pairs[keep]
 
 
 def _join_pairs(flat: list[np.ndarray], joins: list[tuple]) -> list[np.ndarray]:

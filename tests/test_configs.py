@@ -39,7 +39,7 @@ def test_the_laser_preset_scales_every_length_of_the_kinect_preset():
     kinect, laser = PipelineSpec(), PipelineSpec.from_config(_compose("pipeline", "lengths=laser"))
     assert laser.voxel_size / kinect.voxel_size == pytest.approx(2.5)
     for name in ("normal_radius", "don_radius", "tolerance", "margin", "min_height",
-                 "occluded_gap"):
+                 "occluded_gap", "convex_gap"):
         assert getattr(laser.scene, name) / getattr(kinect.scene, name) == pytest.approx(2.5)
     assert laser.parts.normal_radius == laser.scene.normal_radius
 

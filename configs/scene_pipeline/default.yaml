@@ -20,6 +20,7 @@ scene:                # pipeline.segmentation.SceneSpec (and lengths/*.yaml)
   concave_deg: 10.0           # ...joined unless concave beyond this angle;
   min_piece: 200              # points: smaller pieces stay with their neighbour
   hidden: 0.75        # pieces whose gap is this much hidden behind an occluder are one object
+  convex: 0.6         # pieces whose nearest point pairs this much fold outward are one object
 parts:                # pipeline.classify.PartSpec: region growing and the confidence loop
   neighbours: 30      # PCL's number of neighbours...
   smoothness_deg: 8.0 # ...whose normals within this angle join a part...

@@ -251,3 +251,34 @@ def test_occluded_pieces_join_in_pairs_narrowest_first():
     # A small piece (2) seen between two whole objects (0, 1) joins the nearer only.
     joined = _join_pairs(pieces, [(0.02, 1, 2), (0.05, 0, 2), (0.07, 0, 3)])
     assert sorted(sorted(p.tolist()) for p in joined) == [[0, 3], [1, 2]]
+
+
+def _can(centre, radius=0.04, height=0.1, rim=0.02, spacing=0.004):
+    """A standing can's top (with `rim` of it lost, as a depth camera loses a depth edge) and its
+    whole side up to `rim` below the top, with their outward normals."""
+    angles = np.arange(0, 2 * np.pi, spacing / radius)
+    heights = np.arange(0.0, height - rim, spacing)
+    side = np.array([(radius * np.cos(a), radius * np.sin(a), z) for a in angles for z in heights])
+    grid = np.arange(-radius, radius, spacing)
+    top = np.array([(x, y, height) for x in grid for y in grid
+                    if np.hypot(x, y) <= radius - rim / 2])
+    side_normals = np.c_[side[:, :2] / radius, np.zeros(len(side))]
+    top_normals = np.tile([0.0, 0.0, 1.0], (len(top), 1))
+    return [side + centre, top + centre], [side_normals, top_normals]
+
+
+def test_join_convex_mends_a_can_whose_rim_was_lost_and_keeps_two_cans_apart():
+    from pipeline.segmentation import Normals, join_convex
+
+    pieces, normals = zip(*(_can(centre) for centre in ([0, -0.05, 0], [0, 0.05, 0])),
+                          strict=True)
+    points = np.concatenate([p for can in pieces for p in can])
+    vectors = np.concatenate([n for can in normals for n in can])
+    sizes = [len(p) for can in pieces for p in can]
+    index = np.split(np.arange(len(points)), np.cumsum(sizes)[:-1])
+    scene = Normals(vectors, np.zeros(len(points)))
+    # The sides 2 cm apart face each other (a concave fold); each top folds outward to its side.
+    joined = join_convex(points, scene, index, 0.01, 0.04, 0.6)
+    assert sorted(map(len, joined)) == sorted([sizes[0] + sizes[1], sizes[2] + sizes[3]])
+    # No join beyond convex_gap: the lost rim here is 2.2 cm wide.
+    assert len(join_convex(points, scene, index, 0.01, 0.015, 0.6)) == 4
