@@ -175,14 +175,17 @@ def grasp_metrics(object_rows: list[dict]) -> dict:
     """The grasps of a scene evaluation's labelled objects (rows with `grasp`, `proposed`, `pads`
     as evaluation.harness.grasp_columns makes them): the fraction of objects with an accepted
     grasp (a missed object has none), of the objects given a proposal (their best candidate),
-    the fraction whose proposal passed the scan checks first time, why the others failed or
-    why an object has no grasp, and what the accepted pads rested on."""
+    the fraction whose proposal passed the scan checks first time and the fraction left with an
+    accepted grasp (a later candidate passed), why the others failed or why an object has no
+    grasp, and what the accepted pads rested on."""
     proposed = [r for r in object_rows if r["proposed"]]
     accepted = [r for r in object_rows if r["grasp"] == "accepted"]
     return {"n_objects": len(object_rows),
             "accepted": len(accepted) / len(object_rows) if object_rows else float("nan"),
             "n_proposed": len(proposed),
             "proposed_passed": float(np.mean([r["proposed"] == "passed" for r in proposed]))
+            if proposed else float("nan"),
+            "proposed_accepted": float(np.mean([r["grasp"] == "accepted" for r in proposed]))
             if proposed else float("nan"),
             "proposed_failed": _counts(r["proposed"] for r in proposed
                                        if r["proposed"] != "passed"),

@@ -152,7 +152,7 @@ def test_grasp_metrics_count_accepted_objects_and_proposals_that_passed():
             row("too_wide", "", 0), row("missed", "", 0)]
     grasps = grasp_metrics(rows)
     assert grasps["accepted"] == 2 / 5 and grasps["n_proposed"] == 3
-    assert grasps["proposed_passed"] == 1 / 3
+    assert grasps["proposed_passed"] == 1 / 3 and grasps["proposed_accepted"] == 2 / 3
     assert grasps["proposed_failed"] == {"approach_blocked": 1, "no_surface_under_pad": 1}
     assert grasps["no_grasp"] == {"missed": 1, "no_surface_under_pad": 1, "too_wide": 1}
     assert grasps["pads"] == {"seen+edge": 1, "seen+seen": 1} and grasps["tried_mean"] == 2
