@@ -226,6 +226,7 @@ def train_and_evaluate(config: Mapping, workdir) -> dict:
     """Train the configured model, score the best state on the test split; returns the metrics."""
     from tensorboardX import SummaryWriter
 
+    check_run_settings(config)  # a finished run kept as it is still names a bad setting
     finished = Path(workdir) / "metrics.json"
     if config["train"].get("resume") == "auto" and finished.is_file():
         _check_saved_model(config, Path(workdir) / "checkpoints" / "best")
@@ -269,6 +270,15 @@ def train_and_evaluate(config: Mapping, workdir) -> dict:
     return metrics
 
 
+def check_run_settings(config: Mapping) -> None:
+    """The `train` and `optim` settings: a bad name or value fails before any work."""
+    train_cfg = config["train"]
+    check_settings("train", train_cfg, TRAIN_KEYS, TRAIN_BOUNDS, nullable=("target_accuracy",))
+    make_optimizer(config["optim"], 1, 1)
+    if train_cfg.get("resume") not in (True, False, None, "auto"):
+        raise InputError(f"train.resume={train_cfg.get('resume')} must be true, false or auto")
+
+
 def prepare(config: Mapping, workdir: Path) -> Run:
     """Check the config, load the data, build model and optimizer, restore them on resume.
 
@@ -276,8 +286,7 @@ def prepare(config: Mapping, workdir: Path) -> Run:
     """
     train_cfg = config["train"]
     last_dir = workdir / "checkpoints" / "last"
-    check_settings("train", train_cfg, TRAIN_KEYS, TRAIN_BOUNDS, nullable=("target_accuracy",))
-    make_optimizer(config["optim"], 1, 1)  # bad names and values fail before any work
+    check_run_settings(config)
     devices = jax.local_devices()
     for name in ("batch_size", "eval_batch_size"):
         size = int(train_cfg[name])
@@ -285,8 +294,6 @@ def prepare(config: Mapping, workdir: Path) -> Run:
             raise InputError(f"train.{name}={size} must be a positive multiple of the "
                              f"{len(devices)} devices")
     resume = train_cfg.get("resume")
-    if resume not in (True, False, None, "auto"):
-        raise InputError(f"train.resume={resume} must be true, false or auto")
     if resume == "auto":
         resume = ckpt.latest_step(last_dir) is not None
     elif resume and ckpt.latest_step(last_dir) is None:

@@ -62,6 +62,10 @@ def test_bad_input_stops_with_a_clear_error(tmp_path, overrides, message):
 
 def test_a_truncated_checkpoint_is_one_line_naming_it(tmp_path):
     assert _train(tmp_path, f"hydra.run.dir={tmp_path}/run").returncode == 0
+    # A finished run kept as it is (train.resume=auto) still names a bad setting.
+    kept = _train(tmp_path, f"hydra.run.dir={tmp_path}/run", "train.resume=auto",
+                  "optim.name=rmsprop")
+    assert kept.returncode != 0 and "error: unknown optimizer 'rmsprop'" in kept.stderr
     last = tmp_path / "run" / "checkpoints" / "last"
     damaged = max((p for p in last.rglob("*") if p.is_file()), key=lambda p: p.stat().st_size)
     os.truncate(damaged, damaged.stat().st_size // 2)
