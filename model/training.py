@@ -226,9 +226,9 @@ def train_and_evaluate(config: Mapping, workdir) -> dict:
     """Train the configured model, score the best state on the test split; returns the metrics."""
     from tensorboardX import SummaryWriter
 
-    check_run_settings(config)  # a finished run kept as it is still names a bad setting
     finished = Path(workdir) / "metrics.json"
     if config["train"].get("resume") == "auto" and finished.is_file():
+        check_run_settings(config)  # kept as it is, it still names a bad setting
         _check_saved_model(config, Path(workdir) / "checkpoints" / "best")
         print(f"{workdir} finished earlier: its metrics.json is kept", flush=True)
         return json.loads(finished.read_text())
