@@ -35,7 +35,9 @@ def test_no_pair_fits_an_opening_smaller_than_every_distance():
 
 
 def test_the_recovery_grasp_grips_the_points_box_across_a_level_side():
-    grasp = recovery_grasp(_sphere_points(0.03) * [1, 2, 1], Gripper())
+    # Three distinct extents: with two equal, the moment-of-inertia frame would be any rotation
+    # about the third axis, chosen by the CPU's float rounding.
+    grasp = recovery_grasp(_sphere_points(0.03) * [1, 2, 1.5], Gripper())
     assert min(abs(grasp.width - 0.06), abs(grasp.width - 0.12)) < 0.005
     assert abs(grasp.points[1, 2] - grasp.points[0, 2]) < 0.005
 

@@ -227,13 +227,20 @@ def smoke_run(tmp_path_factory):
     return tmp_path
 
 
+def _best_step(metrics: dict) -> int:
+    """The step of the first epoch with the run's best validation accuracy (which epoch that is
+    depends on the CPU's float rounding, so the tests read it from the run)."""
+    top = max(epoch["val_accuracy"] for epoch in metrics["history"])
+    return next(epoch["step"] for epoch in metrics["history"] if epoch["val_accuracy"] == top)
+
+
 def test_resume_after_a_kill_while_saving_the_last_checkpoint(smoke_run, tmp_path, monkeypatch):
     config = smoke_config(smoke_run, "train.epochs=2")
     straight = json.loads((smoke_run / "run" / "metrics.json").read_text())
     real_save = ckpt.save
 
     def killed_while_saving_last(folder, step, state, record):
-        if folder.name == "last" and step == 8:  # epoch 2: best/8 is saved, last/8 is not
+        if folder.name == "last" and step == 8:  # epoch 2: its best is saved, last/8 is not
             (folder / f"{step}.orbax-checkpoint-tmp" / "state").mkdir(parents=True)
             raise KeyboardInterrupt
         real_save(folder, step, state, record)
@@ -241,7 +248,7 @@ def test_resume_after_a_kill_while_saving_the_last_checkpoint(smoke_run, tmp_pat
     monkeypatch.setattr(training.ckpt, "save", killed_while_saving_last)
     with pytest.raises(KeyboardInterrupt):
         train_and_evaluate(config, tmp_path / "resumed")
-    assert ckpt.latest_step(tmp_path / "resumed" / "checkpoints" / "best") == 8
+    assert ckpt.latest_step(tmp_path / "resumed" / "checkpoints" / "best") == _best_step(straight)
     monkeypatch.setattr(training.ckpt, "save", real_save)
     resumed = train_and_evaluate(config | {"train": config["train"] | {"resume": True}},
                                  tmp_path / "resumed")
@@ -290,7 +297,8 @@ def test_checkpoints_without_checksums_still_load(smoke_run, tmp_path):
     folder = _copy_run(smoke_run, tmp_path) / "checkpoints" / "best"
     for checksums in folder.rglob(ckpt.CHECKSUMS):
         checksums.unlink()
-    assert ckpt.load_classifier(folder)[1]["step"] == 8
+    straight = json.loads((smoke_run / "run" / "metrics.json").read_text())
+    assert ckpt.load_classifier(folder)[1]["step"] == _best_step(straight)
 
 
 def test_a_non_finite_training_loss_stops_the_run(smoke_run, tmp_path, monkeypatch):
