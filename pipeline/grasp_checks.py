@@ -21,10 +21,12 @@ checks ask the measured points (the downsampled scene cloud, "up" from segmentat
 
 The pad frame: `line` runs from contact 0 to contact 1, `approach` is the way the gripper moves,
 `side` = line x approach runs along the pad's width. `choose_grasp` tries an object's candidates
-(`pipeline.grasping.ranked_grasps`) best score first, at most `max_candidates`, and returns the
-first that passes, with how many it tried; an object left with none is `GraspRejected` with the
-reason of its best candidate (`too_wide`, `too_narrow` where no candidate fits the opening, else
-the first check it failed: `no_surface_under_pad`, `outside_friction_cone`, `approach_blocked`).
+(`pipeline.grasping.ranked_grasps`) in their ranked order, at most `max_candidates`, and returns
+the first that passes, with how many it tried; an object left with none is `GraspRejected` with a
+reason: `out_of_reach` where it has no candidate at all (no pair the fingers reach with their
+pads clear of the support), `too_wide` or `too_narrow` where none fits the opening,
+`no_antipodal_pair`, else the first check its best candidate failed (`no_surface_under_pad`,
+`outside_friction_cone`, `approach_blocked`).
 """
 
 from collections import Counter
@@ -232,9 +234,10 @@ def check_grasp(grasp: Grasp, view: ScanView, gripper: Gripper, spec: ScanCheckS
 
 def choose_grasp(candidates: list[Grasp], view: ScanView, gripper: Gripper,
                  spec: ScanCheckSpec) -> Choice | GraspRejected:
-    """The best-scoring candidate that passes the checks, or why none did. Candidates scoring 0
-    (not fitting the opening, or not antipodal) are never tried."""
-    scored = sorted((g for g in candidates if g.score > 0), key=lambda g: -g.score)
+    """The first of `candidates` (best first, as `ranked_grasps` orders them) that passes the
+    checks, or why none did. Their order is kept: re-sorting by score alone would undo the ranking's
+    tie-breaks. Candidates scoring 0 (not fitting the opening, or not antipodal) are never tried."""
+    scored = [g for g in candidates if g.score > 0]
     if not scored:
         return GraspRejected(unscored_reason(candidates, gripper), ())
     reasons = []
@@ -247,11 +250,14 @@ def choose_grasp(candidates: list[Grasp], view: ScanView, gripper: Gripper,
 
 
 def unscored_reason(candidates: list[Grasp], gripper: Gripper) -> str:
-    """Why no candidate scored: all wider than the opening, all narrower, or none antipodal."""
+    """Why no candidate scored: there is none, all are wider than the opening, all narrower, or
+    none is antipodal."""
+    if not candidates:
+        return "out_of_reach"
     widths = [g.width for g in candidates]
-    if widths and min(widths) > gripper.max_width:
+    if min(widths) > gripper.max_width:
         return "too_wide"
-    if widths and max(widths) < gripper.min_width:
+    if max(widths) < gripper.min_width:
         return "too_narrow"
     return "no_antipodal_pair"
 

@@ -153,3 +153,25 @@ def test_a_face_hidden_in_the_middle_by_a_neighbour_is_gripped_where_it_is_seen(
     assert chosen.failures[0] == "no_surface_under_pad"  # the central candidates came first
     contacts = chosen.grasp.points
     assert np.all(np.abs(contacts[:, 0]) > 0.08) or np.all(contacts[:, 2] > 0.19 - 0.02)
+
+
+def test_candidates_are_tried_in_the_order_given_not_re_sorted_by_score():
+    # The ranking breaks near-ties (a cylinder's diameters) by the line of sight; a re-sort by the
+    # exact score would undo it. Given worst first, the worst passing candidate is the one chosen.
+    box = _box()
+    view = ScanView(_box_scan(), _table(), VIEWPOINT)
+    candidates = ranked_grasps(box, UP, box.translation, GRIPPER)
+    passing = [g for g in candidates
+               if g.score > 0 and check_grasp(g, view, GRIPPER, SPEC).failed is None]
+    worst_first = sorted(passing, key=lambda g: g.score)
+    assert worst_first[0].score < worst_first[-1].score
+    assert choose_grasp(worst_first, view, GRIPPER, SPEC).grasp is worst_first[0]
+
+
+def test_a_slab_the_pads_cannot_reach_clear_of_its_support_has_no_grasp_out_of_reach():
+    # 1.3 cm tall, resting on its own bottom: a 2 cm pad at any contact would touch the support.
+    slab = _box((0.06, 0.1, 0.013))
+    scan = _rectangle(2, 0.013, (-0.03, -0.05), (0.03, 0.05))
+    chosen = choose_grasp(ranked_grasps(slab, UP, slab.translation, GRIPPER),
+                          ScanView(scan, _table(), VIEWPOINT), GRIPPER, SPEC)
+    assert grasp_fields(chosen)["grasp_rejected"]["reason"] == "out_of_reach"
