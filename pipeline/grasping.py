@@ -17,8 +17,8 @@ direction is the one across the grasp line nearest to straight down (`approach_d
 pad (`slides`; only shifts that keep both contacts on the primitive), approached from above or
 level from either side (`approach_options`), and moved back along the approach until the palm
 clears the primitive (`within_reach`: a tall box is held near its top); those whose pads would
-touch the support the object rests on (its lowest point) are left out (`clears_support`); all
-scored, best first.
+touch the support the object rests on (the table, where the scene gives it) are left out
+(`clears_support`); all scored, best first.
 """
 
 from dataclasses import dataclass
@@ -146,11 +146,10 @@ def slides(primitive: Primitive, points: np.ndarray, up, step: float) -> list[np
 def within_reach(primitive: Primitive, points: np.ndarray, approach: np.ndarray,
                  gripper: Gripper) -> np.ndarray | None:
     """The pair moved back along the approach as far as needed for the palm to clear the
-    primitive (its bounding box) with the pads' centres at the contacts; None when that leaves
-    the primitive's surface."""
-    half = primitive.dims / 2
-    behind = (primitive.translation - points.mean(axis=0)) @ -approach + float(
-        np.abs(primitive.rotation.T @ approach) @ half)
+    primitive (as far as its mesh reaches against the approach: a box's frame would overstate a
+    sphere's or a cylinder's turned about its axis) with the pads' centres at the contacts; None
+    when that leaves the primitive's surface."""
+    behind = float(np.max((primitive.mesh()[0] - points.mean(axis=0)) @ -approach))
     depth = gripper.finger_length - gripper.pad_size / 2
     if behind <= depth:
         return points
@@ -173,13 +172,17 @@ def on_surface(primitive: Primitive, points: np.ndarray) -> bool:
 
 
 def ranked_grasps(primitive: Primitive, up, mass_centre, gripper: Gripper = Gripper(),
-                  viewpoint=None) -> list[Grasp]:
-    """Every candidate pair, slid and approached each way, moved within the fingers' reach,
-    scored; best first. Among equal scores (a cylinder's diameters, a box's pairs through its
-    centre), with the sensor's `viewpoint`, the line most across the line of sight comes first:
-    its pads land on the silhouette, where one view measures the surface, not one in front and
-    one behind; other ties keep the unshifted pair and the approach from above first."""
-    support = float(np.min(primitive.mesh()[0] @ (np.asarray(up, float) / np.linalg.norm(up))))
+                  viewpoint=None, support: float | None = None) -> list[Grasp]:
+    """Every candidate pair, slid and approached each way, moved within the fingers' reach, kept
+    clear of the `support` the object rests on (its height along `up`; default the primitive's
+    lowest point: a fit's hidden bottom can end above the table), scored; best first.
+
+    Among equal scores (a cylinder's diameters, a box's pairs through its centre), with the
+    sensor's `viewpoint`, the line most across the line of sight comes first: its pads land on
+    the silhouette, where one view measures the surface, not one in front and one behind; other
+    ties keep the unshifted pair and the approach from above first."""
+    if support is None:
+        support = float(np.min(primitive.mesh()[0] @ (np.asarray(up, float) / np.linalg.norm(up))))
     placed = [(reached, normals, approach)
               for points, normals in candidates(primitive, up, mass_centre)
               for shifted in slides(primitive, points, up, gripper.pad_size / 2)

@@ -117,7 +117,8 @@ def process_segmented(scene: SegmentedScene, classifier,
         view = scan_view(down.points, index, down.viewpoint, fit.primitive.translation,
                          gripper_reach(fit.primitive.dims, spec.gripper, spec.grasp_checks))
         chosen = choose_grasp(ranked_grasps(fit.primitive, segments.up, mass_centre, spec.gripper,
-                                            down.viewpoint), view, spec.gripper, spec.grasp_checks)
+                                            down.viewpoint, segments.support),
+                              view, spec.gripper, spec.grasp_checks)
         times["grasping"] += time.perf_counter() - tick
         objects.append({
             "id": number, "n_points": len(index), "class": decision.label,

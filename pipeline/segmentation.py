@@ -215,6 +215,7 @@ class SceneSegments:
     normals: Normals  # at normal_radius, for every point
     background: np.ndarray  # indices of the support surface
     up: np.ndarray  # its normal, toward the sensor's side
+    support: float  # its plane's height along up (up . x on it)
     objects: list[np.ndarray]  # indices, largest first
 
 
@@ -238,8 +239,8 @@ def segment_scene(points: np.ndarray, spec: SceneSpec = SceneSpec(),
     if background is None:
         raise InputError("no support surface: no smooth cluster has "
                          f">= {spec.aligned:.0%} aligned normals")
-    up, offset = support_plane(points[background], up, spec.margin)
-    height = points @ up - offset
+    up, support = support_plane(points[background], up, spec.margin)
+    height = points @ up - support
     above = np.flatnonzero(height > spec.margin)
     clusters = [above[c] for c in euclidean_clusters(points[above], spec.tolerance,
                                                       spec.min_object, spec.max_object)]
@@ -252,7 +253,8 @@ def segment_scene(points: np.ndarray, spec: SceneSpec = SceneSpec(),
     objects = join_occluded(points, pieces, viewpoint, spec.tolerance, spec.occluded_gap,
                             spec.hidden)
     objects = join_convex(points, normals, objects, spec.tolerance, spec.convex_gap, spec.convex)
-    return SceneSegments(normals, background, up, sorted(objects, key=len, reverse=True))
+    return SceneSegments(normals, background, up, support,
+                         sorted(objects, key=len, reverse=True))
 
 
 def support_plane(points: np.ndarray, up: np.ndarray, inlier: float,

@@ -93,6 +93,28 @@ def test_no_pad_reaches_down_to_the_support():
         assert grasp.points[:, 2].min() - Gripper().pad_size / 2 >= 0.003 - 1e-9
 
 
+def test_a_box_fitted_short_of_the_table_is_held_clear_of_the_table_not_of_its_own_bottom():
+    # A 24 mm slab whose hidden bottom the fit drew up to its lowest points, 11 mm above the
+    # table (segmentation keeps only what rises a margin above the plane).
+    fitted = Primitive("cube", np.array([0.1, 0.08, 0.013]), np.eye(3), np.array([0, 0, 0.0175]))
+    assert ranked_grasps(fitted, UP, fitted.translation) == []
+    held = ranked_grasps(fitted, UP, fitted.translation, support=0.0)
+    assert held and all(g.points[:, 2].min() - Gripper().pad_size / 2 >= 0.003 - 1e-9
+                        for g in held)
+
+
+def test_a_sphere_turned_in_its_frame_is_held_as_it_is_unturned():
+    # A sphere's fitted frame is arbitrary: the palm must clear the sphere, not its frame's box.
+    c, s = np.cos(1.0), np.sin(1.0)
+    turned = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]) @ np.array([[1, 0, 0], [0, c, -s],
+                                                                        [0, s, c]])
+    centre = np.array([0, 0, 0.07])
+    grasps = [ranked_grasps(Primitive("sphere", np.full(3, 0.14), rotation, centre), UP, centre)
+              for rotation in (np.eye(3), turned)]
+    assert len(grasps[1]) == len(grasps[0]) > 0
+    assert np.allclose([g.width for g in grasps[1]], 0.14)
+
+
 def test_with_the_sensor_known_equal_grasps_go_across_its_line_of_sight_first():
     cylinder = Primitive("cylinder", np.array([0.08, 0.08, 0.2]), np.eye(3),
                          np.array([0, 0, 0.1]))

@@ -129,6 +129,7 @@ def test_a_scene_splits_into_its_table_and_objects():
     scene = np.concatenate([table, ball, box]) @ tilt.T
     segments = segment_scene(scene, SceneSpec(min_object=100), viewpoint=tilt @ [0, -1, 1.5])
     assert abs(segments.up @ (tilt @ [0, 0, 1])) > 0.99
+    assert abs(segments.support) < 2e-3  # the table's plane passes through the origin
     assert len(segments.objects) == 2
     for start, size in ((len(table), len(ball)), (len(table) + len(ball), len(box))):
         expected = np.arange(start, start + size)
