@@ -65,14 +65,17 @@ def _folded(lhs, rhs, window_strides, padding, precision=None, preferred_element
 def fast_conv_general_dilated(lhs, rhs, window_strides, padding, lhs_dilation=None,
                               rhs_dilation=None, dimension_numbers=None, feature_group_count=1,
                               precision=None, preferred_element_type=None, out_sharding=None):
-    """The folded convolution with CPU kernels for the sparse first layer and kernel gradients.
+    """The folded convolution with CPU kernels for the sparse first layer and, where they pay
+    (`cpu_kernels.dense_kernels_pay`), the dense layers and their gradients.
 
     Falls back to the folded form for what it does not handle (see there), for non-float32
     inputs, and where the kernels cannot be built.
     """
     plain = _is_plain_3d(lhs, rhs, lhs_dilation, rhs_dilation, dimension_numbers,
                          feature_group_count, out_sharding)
-    if not (plain and lhs.dtype == rhs.dtype == jax.numpy.float32 and cpu_kernels.available()):
+    sparse = plain and lhs.shape[-1] == 1
+    if not (plain and lhs.dtype == rhs.dtype == jax.numpy.float32 and cpu_kernels.available()
+            and (sparse or cpu_kernels.dense_kernels_pay())):
         return folded_conv_general_dilated(
             lhs, rhs, window_strides, padding, lhs_dilation=lhs_dilation,
             rhs_dilation=rhs_dilation, dimension_numbers=dimension_numbers,
