@@ -3,8 +3,9 @@
 XLA's native 3D convolution is slow on the CPU. The folded form is exact: it stacks the depth taps
 of the input into channels, so each 3D convolution becomes one 2D convolution, for which XLA's CPU
 backend is several times faster. The fast form adds CPU kernels (model.cpu_kernels) where the folded
-one is still slow: the sparse first layer, and every kernel gradient; and its max pooling has a
-plain scatter for a gradient instead of XLA's select-and-scatter. Each convolution has
+one is still slow: the sparse first layer always, the dense layers and their gradients where the
+CPU has AVX-512 (`cpu_kernels.dense_kernels_pay`); and its max pooling has a plain scatter for a
+gradient instead of XLA's select-and-scatter. Each convolution has
 `lax.conv_general_dilated`'s signature, so it plugs into `flax.nnx.Conv(conv_general_dilated=...)`;
 each pooling has `max_pool(x, size)`'s.
 """
