@@ -159,7 +159,8 @@ class SceneSpec:
     that min_height, not the count, rules out small slivers). split: cut each cluster at its
     concave creases (`split_concave`: touching and stacked objects) with the smooth patches'
     smoothness_deg and curvature, and concave_deg, its tolerance; pieces smaller than min_piece
-    (points) stay with their neighbour (a face that a crease cut off an object is no object).
+    (points) stay with their neighbour (a face that a crease cut off an object is no object)
+    unless a concave crease is all their border (a small object against a large one).
     occluded_gap, hidden: pieces of separate clusters closer than occluded_gap whose gap is, for at
     least the fraction `hidden` of it, behind a third object seen from the sensor are one object
     cut apart by that occluder (`join_occluded`). convex_gap, convex: objects farther apart than
@@ -246,7 +247,8 @@ def segment_scene(points: np.ndarray, spec: SceneSpec = SceneSpec(),
                                                       spec.min_object, spec.max_object)]
     pieces = [[index[piece] for piece in split_concave(
         points[index], normals.subset(index), spec.tolerance, spec.split_smoothness_deg,
-        spec.split_curvature, spec.concave_deg, spec.min_piece)] if spec.split else [index]
+        spec.split_curvature, spec.concave_deg, spec.min_piece, spec.min_object)]
+        if spec.split else [index]
         for index in clusters]
     pieces = [[piece for piece in group if height[piece].max() >= spec.min_height]
               for group in pieces]
@@ -425,17 +427,21 @@ MIN_PATCH = 10  # smaller patches are left to the nearest piece
 
 def split_concave(points: np.ndarray, normals: Normals, tolerance: float,
                   smoothness_deg: float = 10.0, curvature: float = 0.05,
-                  concave_deg: float = 10.0, min_size: int = 200) -> list[np.ndarray]:
+                  concave_deg: float = 10.0, min_size: int = 200,
+                  min_object: int = 50) -> list[np.ndarray]:
     """Cut one cluster into objects where its surface folds inward.
 
-    Smooth patches (region growing) are joined when most point pairs closer than `tolerance`
-    across their border are convex, (n_a - n_b) . (a - b) >= 0, or nearly parallel (within
+    A point pair closer than `tolerance` across the border of two smooth patches (region
+    growing) is joinable when it is convex, (n_a - n_b) . (a - b) >= 0, or nearly parallel (within
     `concave_deg`): two faces of one box meet convexly, a box on a box or two cans side by side
-    meet in a concave crease. Points left out of the patches go to the nearest patch, pieces under
-    `min_size` to the nearest larger piece. The whole cluster when nothing splits.
+    meet in a concave crease. Patches merge into pieces by average linkage: the two pieces whose
+    border pairs are joinable in the largest fraction merge while that fraction is at least a half,
+    counted over all their border pairs, so one patch pair that looks convex does not join two
+    objects whose border is concave elsewhere. Points left out of the patches go to the nearest
+    patch; pieces under `min_size` go to the nearest larger piece unless they have `min_object`
+    points and their whole border is concave (at most CONCAVE_BORDER of its pairs joinable: a
+    small object against a large one). The whole cluster when nothing splits.
     """
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
     from scipy.spatial import cKDTree
 
     patches = region_growing(points, normals, SPLIT_NEIGHBOURS, smoothness_deg, curvature,
@@ -452,22 +458,54 @@ def split_concave(points: np.ndarray, normals: Normals, tolerance: float,
     na, nb = normals.vectors[a], normals.vectors[b]
     convex = np.einsum("ij,ij->i", na - nb, points[a] - points[b]) >= 0
     parallel = np.einsum("ij,ij->i", na, nb) >= np.cos(np.radians(concave_deg))
-    count = len(patches)
-    pair = np.minimum(patch[a], patch[b]) * count + np.maximum(patch[a], patch[b])
-    total = np.bincount(pair, minlength=count * count)
-    joined = np.flatnonzero((total > 0) & (np.bincount(pair, weights=convex | parallel,
-                                                       minlength=count * count) >= total / 2))
-    graph = coo_matrix((np.ones(len(joined)), (joined // count, joined % count)),
-                       shape=(count, count))
-    piece_of_patch = connected_components(graph, directed=False)[1]
+    pairs = np.zeros((len(patches), len(patches)))
+    joinable = np.zeros_like(pairs)
+    np.add.at(pairs, (patch[a], patch[b]), 1)
+    np.add.at(joinable, (patch[a], patch[b]), convex | parallel)
+    pairs, joinable = pairs + pairs.T, joinable + joinable.T
+    piece_of_patch, pairs, joinable = _average_linkage(pairs, joinable)
     piece = piece_of_patch[patch]
     sizes = np.bincount(piece)
-    large = sizes[piece] >= min_size
-    if not large.any():
+    with np.errstate(invalid="ignore"):
+        concave = np.nan_to_num(joinable.sum(1) / pairs.sum(1)) <= CONCAVE_BORDER
+    keep = (sizes >= min_size) | (concave & (sizes >= min_object))
+    if keep.sum() < 2:
         return [np.arange(len(points))]
-    piece = _to_nearest(points, piece, large)
+    piece = _to_nearest(points, piece, keep[piece])
     return [np.flatnonzero(piece == p) for p in np.unique(piece)]
 
+
+CONCAVE_BORDER = 0.1  # split_concave: a small piece this little joinable to its neighbours stays
+
+
+def _average_linkage(pairs: np.ndarray, joinable: np.ndarray,
+                     least: float = 0.5) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Merge patches while two groups' border pairs are joinable in a fraction >= `least`, the
+    largest first. `pairs` and `joinable` count border pairs per patch pair (symmetric). Returns
+    each patch's group and the two counts per group pair."""
+    group = np.arange(len(pairs))
+    pairs, joinable = pairs.copy(), joinable.copy()
+    alive = np.ones(len(pairs), bool)
+    while True:
+        with np.errstate(invalid="ignore", divide="ignore"):
+            fraction = np.where(pairs > 0, joinable / pairs, -1.0)
+        fraction[~alive] = fraction[:, ~alive] = -1.0
+        np.fill_diagonal(fraction, -1.0)
+        i, j = np.unravel_index(np.argmax(fraction), fraction.shape)
+        if fraction[i, j] < least:
+            break
+        for counts in (pairs, joinable):
+            counts[i] += counts[j]
+            counts[:, i] += counts[:, j]
+            counts[j] = counts[:, j] = 0
+            counts[i, i] = 0
+        alive[j] = False
+        group[group == j] = i
+    survivors = np.flatnonzero(alive)
+    renumber = np.full(len(pairs), -1)
+    renumber[survivors] = np.arange(len(survivors))
+    return (renumber[group], pairs[np.ix_(survivors, survivors)],
+            joinable[np.ix_(survivors, survivors)])
 
 
 def _to_nearest(points: np.ndarray, label: np.ndarray, keep: np.ndarray) -> np.ndarray:

@@ -173,6 +173,44 @@ def test_split_concave_separates_boxes_side_by_side_and_keeps_convex_shapes_whol
     assert len(_split(can)) == 1
 
 
+def test_a_small_ball_against_a_box_is_an_object_of_its_own():
+    """Under min_piece points, but its whole border with the box is a concave crease."""
+    from pipeline.io import Cloud, voxel_downsample
+    from pipeline.segmentation import SceneSpec, segment_scene
+    from shapes.primitives import Primitive
+    from shapes.scanner import ScannerSpec, scan
+
+    box = Primitive("cube", np.array([0.2, 0.12, 0.15]), np.eye(3), np.array([0, 0, 0.075]))
+    ball = Primitive("sphere", np.full(3, 0.04), np.eye(3), np.array([0.02, -0.081, 0.02]))
+    camera = np.array([0.3, -0.8, 0.7])
+    view = scan([box.mesh(), ball.mesh()], camera, np.array([0, 0, 0.05]), 0.6,
+                np.random.default_rng(0), ScannerSpec(max_rays_across=1000), margin=0.15)
+    cloud = voxel_downsample(Cloud(view.points, {"mesh": view.mesh_ids.astype(float)}, camera,
+                                   "box and ball"), 0.004)
+    mesh = cloud.fields["mesh"].round()
+    spec = SceneSpec()
+    assert 50 < np.sum(mesh == 2) < spec.min_piece
+    objects = segment_scene(cloud.points, spec, camera).objects
+    assert len(objects) == 2
+    for number, found in zip((1, 2), objects):
+        assert np.mean(mesh[found] == number) > 0.99
+        above = np.flatnonzero((mesh == number) & (cloud.points[:, 2] > 2 * spec.margin))
+        assert np.isin(above, found).mean() > 0.9  # the lowest centimetre goes with the table
+
+
+def test_one_convex_looking_patch_pair_does_not_join_two_objects():
+    from pipeline.segmentation import _average_linkage
+
+    # Patches 0 and 1 are one object's faces; patch 2 meets patch 0 in a concave crease (10 of
+    # 100 pairs joinable) and patch 1 in a noisy corner that looks convex (12 of 20).
+    pairs = np.array([[0, 100, 100], [100, 0, 20], [100, 20, 0]], float)
+    joinable = np.array([[0, 100, 10], [100, 0, 12], [10, 12, 0]], float)
+    group, group_pairs, group_joinable = _average_linkage(pairs, joinable)
+    assert group.tolist() == [0, 0, 1]
+    assert group_pairs[0, 1] == 120 and group_joinable[0, 1] == 22
+    assert _average_linkage(pairs, np.minimum(pairs, joinable + 50))[0].tolist() == [0, 0, 0]
+
+
 def test_the_support_plane_is_fitted_to_the_table_not_to_its_normals():
     from pipeline.segmentation import support_plane
 
