@@ -192,7 +192,7 @@ def test_a_small_ball_against_a_box_is_an_object_of_its_own():
     assert 50 < np.sum(mesh == 2) < spec.min_piece
     objects = segment_scene(cloud.points, spec, camera).objects
     assert len(objects) == 2
-    for number, found in zip((1, 2), objects):
+    for number, found in zip((1, 2), objects, strict=True):
         assert np.mean(mesh[found] == number) > 0.99
         above = np.flatnonzero((mesh == number) & (cloud.points[:, 2] > 2 * spec.margin))
         assert np.isin(above, found).mean() > 0.9  # the lowest centimetre goes with the table
