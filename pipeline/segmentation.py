@@ -489,7 +489,6 @@ def _average_linkage(pairs: np.ndarray, joinable: np.ndarray,
     while True:
         with np.errstate(invalid="ignore", divide="ignore"):
             fraction = np.where(pairs > 0, joinable / pairs, -1.0)
-        fraction[~alive] = fraction[:, ~alive] = -1.0
         np.fill_diagonal(fraction, -1.0)
         i, j = np.unravel_index(np.argmax(fraction), fraction.shape)
         if fraction[i, j] < least:
