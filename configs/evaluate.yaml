@@ -14,6 +14,7 @@ real: null            # manifest(s) in ../shared/real/README.md's format, or a l
 sweep: null           # a training sweep's folder (multirun/train/...): compare its runs
 study:                # with sweep=: what each finished run is measured on besides its test split
   corruption_size: 0  # test shapes under benchmarks.robustness' suite (0: not measured)
+  corruption_families: null  # the suite's families to run, e.g. [occlusion]; null: all
   open_set_size: 0    # shapes for benchmarks.open_set's AUROC over the negative families (0: not)
   open_set_per_family: 30
   open_set_score: mahalanobis

@@ -25,6 +25,7 @@ from pipeline.geometric import GEOMETRIC
 from pipeline.scene import PipelineSpec
 from shapes import CLASSES, InputError
 from shapes.atomic import write_json
+from shapes.corruptions import get_family
 from shapes.settings import build
 
 METRICS = ("val_accuracy", "test_accuracy", "time_to_target_s", "train_samples_per_s", "wall_s")
@@ -209,6 +210,7 @@ class StudySpec:
     """What each finished run of a study is measured on besides its own test split (0: not)."""
 
     corruption_size: int = 0   # test shapes of the recipe under the corruption suite
+    corruption_families: tuple | None = None  # the suite's families to run (None: all)
     open_set_size: int = 0     # validation and test shapes for the open-set AUROC
     open_set_per_family: int = 30
     open_set_score: str = "mahalanobis"
@@ -224,6 +226,15 @@ class StudySpec:
         if self.open_set_score not in SCORES:
             raise InputError(f"open_set_score={self.open_set_score!r} is not a score (known: "
                              f"{', '.join(SCORES)})")
+        if self.corruption_families is not None:
+            if not self.corruption_families:
+                raise InputError("corruption_families is empty: name at least one (or null "
+                                 "for all)")
+            for name in self.corruption_families:
+                try:
+                    get_family(name)
+                except InputError as error:
+                    raise InputError(f"corruption_families: {error}") from None
         for name in self.baselines:
             if not isinstance(name, str) or not name:
                 raise InputError(f"baselines: {name!r} is not a classifier's name")
@@ -292,7 +303,8 @@ class Measurer:
         if study.corruption_size:
             try:
                 out["corruption_accuracy"] = robustness.score(
-                    classifier, study.corruption_size, 0)["mean_corruption_accuracy"]
+                    classifier, study.corruption_size, 0, study.corruption_families
+                )["mean_corruption_accuracy"]
             except InputError:  # a recipe of merged views has no corruption suite
                 out["corruption_accuracy"] = None
         if study.open_set_size and checkpoint is not None:

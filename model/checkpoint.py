@@ -93,10 +93,12 @@ def load_classifier(checkpoint="default", conv: str = "auto") -> tuple[nnx.Modul
 
     folder = resolve(checkpoint)
     record = read_record(folder)
-    model = build_model(record["model"], grid=record["grid"], num_classes=len(record["classes"]),
-                        rngs=nnx.Rngs(0), conv=conv)
-    state, record = restore(folder, {"model": abstract_state(model)})
-    nnx.update(model, state["model"])
+    # Shapes only: initializing weights that the checkpoint replaces costs a compile per layer.
+    graphdef, shapes = nnx.split(nnx.eval_shape(lambda: build_model(
+        record["model"], grid=record["grid"], num_classes=len(record["classes"]),
+        rngs=nnx.Rngs(0), conv=conv)))
+    state, record = restore(folder, {"model": abstract_state(shapes)})
+    model = nnx.merge(graphdef, state["model"])
     model.eval()
     return model, record
 

@@ -58,7 +58,8 @@ def test_the_comparison_has_a_row_per_run_and_a_figure_per_axis(joblib_sweep):
 
 def test_a_study_comparison_measures_each_run_once_beside_the_geometric_baseline(joblib_sweep):
     tmp_path, _ = joblib_sweep
-    study = ("study.corruption_size=2", "study.open_set_size=8", "study.open_set_per_family=2",
+    study = ("study.corruption_size=2", "study.corruption_families=[dropout]",
+             "study.open_set_size=8", "study.open_set_per_family=2",
              "study.baselines=[geometric,default]")
     result = _compare(tmp_path, tmp_path / "sweep", *study, name="study")
     assert result.returncode == 0, result.stderr

@@ -40,6 +40,9 @@ def test_the_summary_groups_runs_by_the_swept_value_over_their_seeds():
     ({"corruption_size": -1}, "study.corruption_size=-1 must be 0 or an integer >= 2"),
     ({"open_set_size": 1}, "study.open_set_size=1 must be 0 or an integer >= 2"),
     ({"open_set_score": "entropy"}, "study.open_set_score='entropy' is not a score"),
+    ({"corruption_families": []}, "study.corruption_families is empty"),
+    ({"corruption_families": ["fog"]},
+     "study.corruption_families: unknown corruption family 'fog'"),
     ({"baselines": [""]}, "study.baselines: '' is not a classifier's name"),
     ({"corruptions": 10}, "unknown key study.corruptions"),
 ])
