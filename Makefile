@@ -43,14 +43,17 @@ demo: setup
 	@echo "the demo scene in 3D (points, objects, fitted shapes, grasps): open" \
 	  "file://$(abspath $(DEMO_RUN))/scene/scene.html in a browser"
 
+# Two workers or more (pytest-xdist), each module's tests on one (they share its fixtures).
+PYTEST := $(PY) -m pytest --numprocesses=auto --maxprocesses=4 --dist=loadscope
+
 test: setup
 	$(PY) -m ruff check .
-	$(PY) -m pytest
+	$(PYTEST)
 
 # While working: everything but the tests marked slow (under 90 s on 2 cores).
 test-fast: setup
 	$(PY) -m ruff check .
-	$(PY) -m pytest -m "not slow"
+	$(PYTEST) -m "not slow"
 
 # The studies (docs/results.md): `make study-architectures` trains the sweep (started again, it
 # runs only the jobs missing or unfinished), compares its runs on the synthetic test split, the

@@ -1,9 +1,32 @@
-"""Shared fixtures: small dataset specs."""
+"""Shared fixtures (small dataset specs) and one XLA compilation cache for the whole run."""
+
+import os
+import shutil
+import tempfile
 
 import pytest
 
 from shapes.dataset import DatasetSpec, RimSpec
 from shapes.scanner import ScannerSpec
+
+COMPILATION_CACHE = "JAX_COMPILATION_CACHE_DIR"
+
+
+def pytest_configure(config):
+    """Entry points run in subprocesses (and pytest-xdist's workers) compile the same programs
+    again and again: they share a persistent compilation cache, made here for this run only
+    (the workers inherit the variables) and removed at its end."""
+    if hasattr(config, "workerinput") or COMPILATION_CACHE in os.environ:
+        return
+    os.environ[COMPILATION_CACHE] = tempfile.mkdtemp(prefix="voxgrasp-xla-cache-")
+    os.environ["JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS"] = "0"
+    config.compilation_cache = os.environ[COMPILATION_CACHE]
+
+
+def pytest_unconfigure(config):
+    if hasattr(config, "compilation_cache"):
+        shutil.rmtree(config.compilation_cache, ignore_errors=True)
+        del os.environ[COMPILATION_CACHE]
 
 
 @pytest.fixture
