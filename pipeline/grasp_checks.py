@@ -17,7 +17,10 @@ checks ask the measured points (the downsampled scene cloud, "up" from segmentat
   along the approach to the contacts, and the space between them hold at most `max_intruders` of
   the scene's other points (the support, the other objects, what no object took); the fingers'
   and the palm behind them, swept in alike, hold none of the object's own either (a finger would
-  land on it: the object is wider than the grasp by more than the margin on the way in).
+  land on it: the object is wider than the grasp by more than the margin on the way in). A single
+  view also hides what lies behind the other objects: the fingers' and the palm's way must be
+  clear of the space up to `occluded_depth` behind each of their points along its line of sight
+  (sampled every `SHADOW_STEP`), which may be the rest of that object.
 
 The pad frame: `line` runs from contact 0 to contact 1, `approach` is the way the gripper moves,
 `side` = line x approach runs along the pad's width. `choose_grasp` tries an object's candidates
@@ -30,7 +33,7 @@ pads clear of the support), `too_wide` or `too_narrow` where none fits the openi
 """
 
 from collections import Counter
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -40,6 +43,8 @@ from pipeline.grasping import Grasp, Gripper
 CHECKS = ("pad_surface", "friction_cone", "clearance")
 FAILURES = {"pad_surface": "no_surface_under_pad", "friction_cone": "outside_friction_cone",
             "clearance": "approach_blocked"}
+SHADOW_STEP = 0.01  # m between the points standing in for the space hidden behind an object
+OCCLUDER_HEIGHT = 0.01  # m above the support: lower points are the support, which hides nothing
 
 
 @dataclass(frozen=True)
@@ -55,12 +60,15 @@ class ScanCheckSpec:
     # A face this far from facing the sensor is seen edge-on or not at all.
     hidden_deg: float = 75.0
     max_intruders: int = 3  # other points tolerated in the fingers' path (noise, stray pixels)
+    # Unseen space this far behind another object's points may be that object (0: free).
+    occluded_depth: float = 0.05
     max_candidates: int = 300  # tried per object, best first
 
     def __post_init__(self):
         for name in ("surface_tolerance", "approach_distance"):
             checks.positive(name, getattr(self, name))
         checks.non_negative("open_margin", self.open_margin)
+        checks.non_negative("occluded_depth", self.occluded_depth)
         checks.angle("hidden_deg", self.hidden_deg)
         checks.count("min_pad_points", self.min_pad_points, least=3)
         checks.count("max_intruders", self.max_intruders, least=0)
@@ -69,12 +77,14 @@ class ScanCheckSpec:
 
 @dataclass(frozen=True)
 class ScanView:
-    """What the checks of one object see: its own points, everyone else's near it, and where the
-    sensor saw them from."""
+    """What the checks of one object see: its own points, everyone else's near it, where the
+    sensor saw them from, and which of the others (`occluders`: those above the support) may
+    hide more of themselves behind them."""
 
     own: np.ndarray
     others: np.ndarray
     viewpoint: np.ndarray
+    occluders: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
 
 
 @dataclass(frozen=True)
@@ -103,13 +113,28 @@ class GraspRejected:
     failures: tuple[str, ...]  # of the candidates tried, in order
 
 
-def scan_view(points: np.ndarray, own: np.ndarray, viewpoint, centre, reach: float) -> ScanView:
+def scan_view(points: np.ndarray, own: np.ndarray, viewpoint, centre, reach: float, up,
+              support: float) -> ScanView:
     """The object's points (`own`: indices into `points`) and the other points within `reach` of
-    `centre` (the rest cannot meet a gripper that close)."""
+    `centre` (the rest cannot meet a gripper that close), those of them more than
+    OCCLUDER_HEIGHT above the `support` (its height along `up`) occluders."""
     mine = np.zeros(len(points), bool)
     mine[own] = True
     near = np.linalg.norm(points - np.asarray(centre, float), axis=1) <= reach
-    return ScanView(points[own], points[near & ~mine], np.asarray(viewpoint, float))
+    others = points[near & ~mine]
+    above = others @ np.asarray(up, float) > support + OCCLUDER_HEIGHT
+    return ScanView(points[own], others, np.asarray(viewpoint, float), others[above])
+
+
+def shadows(view: ScanView, depth: float) -> np.ndarray:
+    """Points standing in for the space the occluders hide: along each one's line of sight,
+    every SHADOW_STEP up to `depth` behind it."""
+    steps = np.arange(1, round(depth / SHADOW_STEP) + 1) * SHADOW_STEP
+    if not len(steps) or not len(view.occluders):
+        return np.zeros((0, 3))
+    rays = view.occluders - view.viewpoint
+    rays /= np.maximum(np.linalg.norm(rays, axis=1, keepdims=True), 1e-12)
+    return (view.occluders[:, None] + steps[None, :, None] * rays[:, None]).reshape(-1, 3)
 
 
 def gripper_reach(primitive_dims, gripper: Gripper, spec: ScanCheckSpec) -> float:
@@ -192,12 +217,13 @@ def swept_boxes(grasp: Grasp, gripper: Gripper, spec: ScanCheckSpec) -> dict[str
 
 
 def intruders(view: ScanView, grasp: Grasp, gripper: Gripper, spec: ScanCheckSpec) -> int:
-    """How many points lie in the open gripper's way (`swept_boxes`)."""
+    """How many points lie in the open gripper's way (`swept_boxes`): the others anywhere in it,
+    the object's own and the occluders' `shadows` in the fingers' and the palm's."""
     boxes = swept_boxes(grasp, gripper, spec)
     frame, centre = pad_frame(grasp), grasp.points.mean(axis=0)
     others = inside(view.others, centre, frame, np.concatenate(list(boxes.values())))
-    return others + inside(view.own, centre, frame,
-                           np.concatenate([boxes["fingers"], boxes["palm"]]))
+    solid = np.concatenate([view.own, shadows(view, spec.occluded_depth)])
+    return others + inside(solid, centre, frame, np.concatenate([boxes["fingers"], boxes["palm"]]))
 
 
 def inside(points: np.ndarray, centre, frame: np.ndarray, boxes: np.ndarray) -> int:

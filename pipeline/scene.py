@@ -115,7 +115,8 @@ def process_segmented(scene: SegmentedScene, classifier,
         # Several parts: the grasp goes through the whole object's centre, not the fitted part's.
         mass_centre = points.mean(axis=0) if len(decision.parts) > 1 else fit.primitive.translation
         view = scan_view(down.points, index, down.viewpoint, fit.primitive.translation,
-                         gripper_reach(fit.primitive.dims, spec.gripper, spec.grasp_checks))
+                         gripper_reach(fit.primitive.dims, spec.gripper, spec.grasp_checks),
+                         segments.up, segments.support)
         chosen = choose_grasp(ranked_grasps(fit.primitive, segments.up, mass_centre, spec.gripper,
                                             down.viewpoint, segments.support),
                               view, spec.gripper, spec.grasp_checks)

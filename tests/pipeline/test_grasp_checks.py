@@ -8,6 +8,8 @@ from pipeline.grasp_checks import (
     check_grasp,
     choose_grasp,
     grasp_fields,
+    scan_view,
+    shadows,
 )
 from pipeline.grasping import Gripper, ranked_grasps
 from shapes.primitives import Primitive
@@ -175,3 +177,34 @@ def test_a_slab_the_pads_cannot_reach_clear_of_its_support_has_no_grasp_out_of_r
     chosen = choose_grasp(ranked_grasps(slab, UP, slab.translation, GRIPPER),
                           ScanView(scan, _table(), VIEWPOINT), GRIPPER, SPEC)
     assert grasp_fields(chosen)["grasp_rejected"]["reason"] == "out_of_reach"
+
+
+def test_the_space_hidden_behind_a_neighbour_blocks_the_fingers():
+    # A neighbour's visible face 4.5 cm in front of the right finger's way down, seen from the
+    # sensor: its points are clear of the fingers, but what they hide is where the finger goes.
+    box = _box()
+    grasp = _across_x_from_above(box)
+    on_the_way = np.array([0.045, 0.0, 0.12])
+    sight = (on_the_way - VIEWPOINT) / np.linalg.norm(on_the_way - VIEWPOINT)
+    across = np.linalg.svd(sight[None])[2][1:]  # two directions square to the line of sight
+    grid = np.arange(-2, 3) * STEP
+    face = np.array([on_the_way - 0.045 * sight + u * across[0] + v * across[1]
+                     for u in grid for v in grid])
+    others = np.concatenate([_table(), face])
+    assert check_grasp(grasp, ScanView(_box_scan(), others, VIEWPOINT), GRIPPER,
+                       SPEC).failed is None  # the face's own points are out of the way
+    hidden = ScanView(_box_scan(), others, VIEWPOINT, occluders=face)
+    assert check_grasp(grasp, hidden, GRIPPER, SPEC).failed == "clearance"
+    shallow = ScanCheckSpec(occluded_depth=0.02)  # the finger is deeper behind it than that
+    assert check_grasp(grasp, hidden, GRIPPER, shallow).failed is None
+
+
+def test_a_scan_view_takes_the_points_above_the_support_as_occluders():
+    points = np.array([[0.0, 0, 0.05], [0.1, 0, 0.004], [0.1, 0, 0.03], [2.0, 0, 0.03]])
+    view = scan_view(points, np.array([0]), VIEWPOINT, points[0], reach=0.5, up=UP, support=0.0)
+    assert np.array_equal(view.own, points[:1])
+    assert np.array_equal(view.others, points[1:3])  # the last is out of reach
+    assert np.array_equal(view.occluders, points[2:3])  # the second lies on the support
+    behind = shadows(view, 0.03)
+    sight = (points[2] - VIEWPOINT) / np.linalg.norm(points[2] - VIEWPOINT)
+    assert np.allclose(behind, points[2] + np.outer([0.01, 0.02, 0.03], sight))
