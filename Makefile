@@ -50,7 +50,7 @@ test: setup
 	$(PY) -m ruff check .
 	$(PYTEST)
 
-# While working: everything but the tests marked slow (under 90 s on 2 cores).
+# While working: everything but the tests marked slow (about 2 minutes on 2 cores).
 test-fast: setup
 	$(PY) -m ruff check .
 	$(PYTEST) -m "not slow"

@@ -10,6 +10,7 @@ from shapes.dataset import DatasetSpec, RimSpec
 from shapes.scanner import ScannerSpec
 
 COMPILATION_CACHE = "JAX_COMPILATION_CACHE_DIR"
+EVERY_COMPILE = {"JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS": "0"}  # not only those over 1 s
 
 
 def pytest_configure(config):
@@ -18,15 +19,15 @@ def pytest_configure(config):
     (the workers inherit the variables) and removed at its end."""
     if hasattr(config, "workerinput") or COMPILATION_CACHE in os.environ:
         return
-    os.environ[COMPILATION_CACHE] = tempfile.mkdtemp(prefix="voxgrasp-xla-cache-")
-    os.environ["JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS"] = "0"
-    config.compilation_cache = os.environ[COMPILATION_CACHE]
+    config.compilation_cache = tempfile.mkdtemp(prefix="voxgrasp-xla-cache-")
+    os.environ.update({COMPILATION_CACHE: config.compilation_cache, **EVERY_COMPILE})
 
 
 def pytest_unconfigure(config):
     if hasattr(config, "compilation_cache"):
         shutil.rmtree(config.compilation_cache, ignore_errors=True)
-        del os.environ[COMPILATION_CACHE]
+        for name in (COMPILATION_CACHE, *EVERY_COMPILE):
+            os.environ.pop(name, None)
 
 
 @pytest.fixture
