@@ -25,7 +25,6 @@ from pipeline.geometric import GEOMETRIC
 from pipeline.scene import PipelineSpec
 from shapes import CLASSES, InputError
 from shapes.atomic import write_json
-from shapes.corruptions import get_family
 from shapes.settings import build
 
 METRICS = ("val_accuracy", "test_accuracy", "time_to_target_s", "train_samples_per_s", "wall_s")
@@ -227,14 +226,7 @@ class StudySpec:
             raise InputError(f"open_set_score={self.open_set_score!r} is not a score (known: "
                              f"{', '.join(SCORES)})")
         if self.corruption_families is not None:
-            if not self.corruption_families:
-                raise InputError("corruption_families is empty: name at least one (or null "
-                                 "for all)")
-            for name in self.corruption_families:
-                try:
-                    get_family(name)
-                except InputError as error:
-                    raise InputError(f"corruption_families: {error}") from None
+            robustness.chosen_families(self.corruption_families, "corruption_families")
         for name in self.baselines:
             if not isinstance(name, str) or not name:
                 raise InputError(f"baselines: {name!r} is not a classifier's name")

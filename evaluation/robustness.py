@@ -10,15 +10,24 @@ from shapes.dataset import DatasetSpec, generate_sample
 from shapes.voxelize import voxelize
 
 
+def chosen_families(names=None, setting: str = "families") -> list:
+    """The corruption families `names` names (one name, a list, or None: all); an empty list or
+    an unknown name is an InputError naming the `setting` it came from."""
+    names = list(FAMILIES) if names is None else [names] if isinstance(names, str) else list(
+        names)
+    if not names:
+        raise InputError(f"{setting} is empty: name at least one (or null for all)")
+    try:
+        return [get_family(name) for name in names]
+    except InputError as error:
+        raise InputError(f"{setting}: {error}") from None
+
+
 def score(classifier, size: int, seed: int, families=None) -> dict:
     """Accuracy and calibration of `classifier` on the four classes' shapes among `size` of its
     recipe's test split, clean and under each of `families` (names; None: all) at every
     severity."""
-    names = list(FAMILIES) if families is None else [families] if isinstance(
-        families, str) else list(families)
-    if not names:
-        raise InputError("families is empty: name at least one (or null for all)")
-    chosen = [get_family(name) for name in names]
+    chosen = chosen_families(families)
     if not isinstance(size, int) or size <= 0:
         raise InputError(f"size must be a positive integer, got {size!r}")
     if not isinstance(seed, int) or seed < 0:
