@@ -78,13 +78,13 @@ class ScanCheckSpec:
 @dataclass(frozen=True)
 class ScanView:
     """What the checks of one object see: its own points, everyone else's near it, where the
-    sensor saw them from, and which of the others (`occluders`: those above the support) may
-    hide more of themselves behind them."""
+    sensor saw them from, and the space the others may hide behind them (`hidden`: `shadows`'
+    points)."""
 
     own: np.ndarray
     others: np.ndarray
     viewpoint: np.ndarray
-    occluders: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    hidden: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
 
 
 @dataclass(frozen=True)
@@ -114,27 +114,29 @@ class GraspRejected:
 
 
 def scan_view(points: np.ndarray, own: np.ndarray, viewpoint, centre, reach: float, up,
-              support: float) -> ScanView:
+              support: float, occluded_depth: float) -> ScanView:
     """The object's points (`own`: indices into `points`) and the other points within `reach` of
-    `centre` (the rest cannot meet a gripper that close), those of them more than
-    OCCLUDER_HEIGHT above the `support` (its height along `up`) occluders."""
+    `centre` (the rest cannot meet a gripper that close); the `shadows` of those of them more
+    than OCCLUDER_HEIGHT above the `support` (its height along `up`) are what they hide."""
     mine = np.zeros(len(points), bool)
     mine[own] = True
     near = np.linalg.norm(points - np.asarray(centre, float), axis=1) <= reach
     others = points[near & ~mine]
     above = others @ np.asarray(up, float) > support + OCCLUDER_HEIGHT
-    return ScanView(points[own], others, np.asarray(viewpoint, float), others[above])
+    viewpoint = np.asarray(viewpoint, float)
+    return ScanView(points[own], others, viewpoint,
+                    shadows(others[above], viewpoint, occluded_depth))
 
 
-def shadows(view: ScanView, depth: float) -> np.ndarray:
-    """Points standing in for the space the occluders hide: along each one's line of sight,
-    every SHADOW_STEP up to `depth` behind it."""
+def shadows(occluders: np.ndarray, viewpoint: np.ndarray, depth: float) -> np.ndarray:
+    """Points standing in for the space the occluders hide from the sensor at `viewpoint`:
+    along each one's line of sight, every SHADOW_STEP up to `depth` behind it."""
     steps = np.arange(1, round(depth / SHADOW_STEP) + 1) * SHADOW_STEP
-    if not len(steps) or not len(view.occluders):
+    if not len(steps) or not len(occluders):
         return np.zeros((0, 3))
-    rays = view.occluders - view.viewpoint
+    rays = occluders - viewpoint
     rays /= np.maximum(np.linalg.norm(rays, axis=1, keepdims=True), 1e-12)
-    return (view.occluders[:, None] + steps[None, :, None] * rays[:, None]).reshape(-1, 3)
+    return (occluders[:, None] + steps[None, :, None] * rays[:, None]).reshape(-1, 3)
 
 
 def gripper_reach(primitive_dims, gripper: Gripper, spec: ScanCheckSpec) -> float:
@@ -218,11 +220,11 @@ def swept_boxes(grasp: Grasp, gripper: Gripper, spec: ScanCheckSpec) -> dict[str
 
 def intruders(view: ScanView, grasp: Grasp, gripper: Gripper, spec: ScanCheckSpec) -> int:
     """How many points lie in the open gripper's way (`swept_boxes`): the others anywhere in it,
-    the object's own and the occluders' `shadows` in the fingers' and the palm's."""
+    the object's own and the `hidden` ones in the fingers' and the palm's."""
     boxes = swept_boxes(grasp, gripper, spec)
     frame, centre = pad_frame(grasp), grasp.points.mean(axis=0)
     others = inside(view.others, centre, frame, np.concatenate(list(boxes.values())))
-    solid = np.concatenate([view.own, shadows(view, spec.occluded_depth)])
+    solid = np.concatenate([view.own, view.hidden])
     return others + inside(solid, centre, frame, np.concatenate([boxes["fingers"], boxes["palm"]]))
 
 

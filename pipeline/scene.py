@@ -116,7 +116,7 @@ def process_segmented(scene: SegmentedScene, classifier,
         mass_centre = points.mean(axis=0) if len(decision.parts) > 1 else fit.primitive.translation
         view = scan_view(down.points, index, down.viewpoint, fit.primitive.translation,
                          gripper_reach(fit.primitive.dims, spec.gripper, spec.grasp_checks),
-                         segments.up, segments.support)
+                         segments.up, segments.support, spec.grasp_checks.occluded_depth)
         chosen = choose_grasp(ranked_grasps(fit.primitive, segments.up, mass_centre, spec.gripper,
                                             down.viewpoint, segments.support),
                               view, spec.gripper, spec.grasp_checks)

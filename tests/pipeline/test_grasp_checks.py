@@ -193,18 +193,20 @@ def test_the_space_hidden_behind_a_neighbour_blocks_the_fingers():
     others = np.concatenate([_table(), face])
     assert check_grasp(grasp, ScanView(_box_scan(), others, VIEWPOINT), GRIPPER,
                        SPEC).failed is None  # the face's own points are out of the way
-    hidden = ScanView(_box_scan(), others, VIEWPOINT, occluders=face)
+    hidden = ScanView(_box_scan(), others, VIEWPOINT,
+                      shadows(face, VIEWPOINT, SPEC.occluded_depth))
     assert check_grasp(grasp, hidden, GRIPPER, SPEC).failed == "clearance"
-    shallow = ScanCheckSpec(occluded_depth=0.02)  # the finger is deeper behind it than that
-    assert check_grasp(grasp, hidden, GRIPPER, shallow).failed is None
+    # The finger is deeper behind the face than 2 cm.
+    shallow = ScanView(_box_scan(), others, VIEWPOINT, shadows(face, VIEWPOINT, 0.02))
+    assert check_grasp(grasp, shallow, GRIPPER, SPEC).failed is None
 
 
-def test_a_scan_view_takes_the_points_above_the_support_as_occluders():
+def test_a_scan_view_hides_what_lies_behind_the_points_above_the_support():
     points = np.array([[0.0, 0, 0.05], [0.1, 0, 0.004], [0.1, 0, 0.03], [2.0, 0, 0.03]])
-    view = scan_view(points, np.array([0]), VIEWPOINT, points[0], reach=0.5, up=UP, support=0.0)
+    view = scan_view(points, np.array([0]), VIEWPOINT, points[0], reach=0.5, up=UP, support=0.0,
+                     occluded_depth=0.03)
     assert np.array_equal(view.own, points[:1])
     assert np.array_equal(view.others, points[1:3])  # the last is out of reach
-    assert np.array_equal(view.occluders, points[2:3])  # the second lies on the support
-    behind = shadows(view, 0.03)
+    # Only the third hides anything: the second lies on the support.
     sight = (points[2] - VIEWPOINT) / np.linalg.norm(points[2] - VIEWPOINT)
-    assert np.allclose(behind, points[2] + np.outer([0.01, 0.02, 0.03], sight))
+    assert np.allclose(view.hidden, points[2] + np.outer([0.01, 0.02, 0.03], sight))
