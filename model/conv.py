@@ -2,10 +2,9 @@
 
 XLA's native 3D convolution is slow on the CPU. The folded form is exact: it stacks the depth taps
 of the input into channels, so each 3D convolution becomes one 2D convolution, for which XLA's CPU
-backend is several times faster. The fast form adds CPU kernels (model.cpu_kernels) where the folded
-one is still slow: the sparse first layer always, the dense layers and their gradients where the
-CPU has AVX-512 (`cpu_kernels.dense_kernels_pay`); and its max pooling has a plain scatter for a
-gradient instead of XLA's select-and-scatter. Each convolution has
+backend is several times faster. The fast form adds CPU kernels (model.cpu_kernels), faster still:
+for the sparse first layer, for the dense layers and their gradients; and its max pooling has a
+plain scatter for a gradient instead of XLA's select-and-scatter. Each convolution has
 `lax.conv_general_dilated`'s signature, so it plugs into `flax.nnx.Conv(conv_general_dilated=...)`;
 each pooling has `max_pool(x, size)`'s.
 """
@@ -66,17 +65,15 @@ def _folded(lhs, rhs, window_strides, padding, precision=None, preferred_element
 def fast_conv_general_dilated(lhs, rhs, window_strides, padding, lhs_dilation=None,
                               rhs_dilation=None, dimension_numbers=None, feature_group_count=1,
                               precision=None, preferred_element_type=None, out_sharding=None):
-    """The folded convolution with CPU kernels for the sparse first layer and, where they pay
-    (`cpu_kernels.dense_kernels_pay`), the dense layers and their gradients.
+    """The folded convolution with CPU kernels for the sparse first layer and for the dense
+    layers and their gradients.
 
     Falls back to the folded form for what it does not handle (see there), for non-float32
     inputs, and where the kernels cannot be built.
     """
     plain = _is_plain_3d(lhs, rhs, lhs_dilation, rhs_dilation, dimension_numbers,
                          feature_group_count, out_sharding)
-    sparse = plain and lhs.shape[-1] == 1
-    if not (plain and lhs.dtype == rhs.dtype == jax.numpy.float32 and cpu_kernels.available()
-            and (sparse or cpu_kernels.dense_kernels_pay())):
+    if not (plain and lhs.dtype == rhs.dtype == jax.numpy.float32 and cpu_kernels.available()):
         return folded_conv_general_dilated(
             lhs, rhs, window_strides, padding, lhs_dilation=lhs_dilation,
             rhs_dilation=rhs_dilation, dimension_numbers=dimension_numbers,

@@ -148,14 +148,26 @@ ffi::Error KernelGradient(ffi::Buffer<ffi::F32> x, ffi::Buffer<ffi::F32> dy,
   return ffi::Error::Success();
 }
 
-typedef float Lanes __attribute__((vector_size(64)));  // 16 floats
+// A block of 16 output channels is kRows native vectors: one with AVX-512, two with AVX2. The
+// accumulators of a block must stay in registers (32 with AVX-512, 16 with AVX2), so the blocks
+// are 8 voxels x 16 channels with AVX-512 and 6 x 16 with AVX2; the kernel gradient's are 8
+// and 4 input channels x 16.
+#ifdef __AVX512F__
+constexpr int kLanes = 16, kBlock = 8, kGradientChannels = 8;
+#else
+constexpr int kLanes = 8, kBlock = 6, kGradientChannels = 4;
+#endif
+constexpr int kRows = 16 / kLanes;
+// Unaligned, and may alias floats: loads and stores through it keep the accumulators' addresses
+// untaken, so that the compiler keeps them in registers.
+typedef float Lanes __attribute__((vector_size(kLanes * sizeof(float)), aligned(4), may_alias));
 
 // V neighbouring output voxels along w, 16 output channels from f0: sums over taps and channels.
 template <int V>
 void DenseBlock(const float* input, const float* weights, float* target, const int64_t* in,
                 const int64_t* taps, int64_t channels, int64_t features, int64_t b, int64_t d,
                 int64_t h, int64_t w0, int64_t f0) {
-  Lanes sums[V] = {};
+  Lanes sums[V][kRows] = {};
   for (int64_t i = 0; i < taps[0]; ++i)
     for (int64_t j = 0; j < taps[1]; ++j)
       for (int64_t k = 0; k < taps[2]; ++k) {
@@ -163,21 +175,28 @@ void DenseBlock(const float* input, const float* weights, float* target, const i
                                      channels;
         const float* wt = weights + ((i * taps[1] + j) * taps[2] + k) * channels * features + f0;
         for (int64_t c = 0; c < channels; ++c, wt += features) {
-          Lanes lanes;
-          std::memcpy(&lanes, wt, sizeof(lanes));
-          for (int n = 0; n < V; ++n) sums[n] += v[n * channels + c] * lanes;
+          Lanes lanes[kRows];
+#pragma GCC unroll 2
+          for (int r = 0; r < kRows; ++r) lanes[r] = reinterpret_cast<const Lanes*>(wt)[r];
+#pragma GCC unroll 8
+          for (int n = 0; n < V; ++n)
+#pragma GCC unroll 2
+            for (int r = 0; r < kRows; ++r) sums[n][r] += v[n * channels + c] * lanes[r];
         }
       }
-  for (int n = 0; n < V; ++n) std::memcpy(target + n * features, &sums[n], sizeof(Lanes));
+#pragma GCC unroll 8
+  for (int n = 0; n < V; ++n)
+#pragma GCC unroll 2
+    for (int r = 0; r < kRows; ++r) reinterpret_cast<Lanes*>(target + n * features)[r] = sums[n][r];
 }
 
 using BlockFunction = void (*)(const float*, const float*, float*, const int64_t*,
                                const int64_t*, int64_t, int64_t, int64_t, int64_t, int64_t,
                                int64_t, int64_t);
-constexpr int kBlock = 8;
-constexpr BlockFunction kBlocks[kBlock + 1] = {nullptr,       DenseBlock<1>, DenseBlock<2>,
-                                               DenseBlock<3>, DenseBlock<4>, DenseBlock<5>,
-                                               DenseBlock<6>, DenseBlock<7>, DenseBlock<8>};
+constexpr BlockFunction kBlocks[] = {nullptr,       DenseBlock<1>, DenseBlock<2>,
+                                     DenseBlock<3>, DenseBlock<4>, DenseBlock<5>,
+                                     DenseBlock<6>, DenseBlock<7>, DenseBlock<8>};
+static_assert(kBlock < sizeof(kBlocks) / sizeof(kBlocks[0]));
 
 ffi::Error DenseForward(ffi::Buffer<ffi::F32> x, ffi::Buffer<ffi::F32> kernel,
                         ffi::ResultBuffer<ffi::F32> y) {
@@ -185,7 +204,7 @@ ffi::Error DenseForward(ffi::Buffer<ffi::F32> x, ffi::Buffer<ffi::F32> kernel,
   const int64_t in[4] = {in_span[0], in_span[1], in_span[2], in_span[3]};
   const int64_t taps[3] = {taps_span[0], taps_span[1], taps_span[2]};
   const int64_t batch = in[0], channels = in_span[4], features = out[4];
-  // Blocks of equal width: 10 -> 5 + 5, 30 -> 8 + 8 + 7 + 7.
+  // Blocks of equal width (kBlock 8): 10 -> 5 + 5, 30 -> 8 + 8 + 7 + 7.
   const int64_t blocks = (out[3] + kBlock - 1) / kBlock;
   const float* input = x.typed_data();
   const float* weights = kernel.typed_data();
@@ -220,9 +239,9 @@ ffi::Error DenseKernelGradient(ffi::Buffer<ffi::F32> x, ffi::Buffer<ffi::F32> dy
     for (int64_t i = 0; i < taps[0]; ++i)
       for (int64_t j = 0; j < taps[1]; ++j)
         for (int64_t k = 0; k < taps[2]; ++k)
-          for (int64_t c0 = 0; c0 < channels; c0 += 8)
+          for (int64_t c0 = 0; c0 < channels; c0 += kGradientChannels)
             for (int64_t f0 = 0; f0 < features; f0 += 16) {
-              Lanes sums[8] = {};
+              Lanes sums[kGradientChannels][kRows] = {};
               for (int64_t d = 0; d < out[1]; ++d)
                 for (int64_t h = 0; h < out[2]; ++h) {
                   const float* g = grad + (((b * out[1] + d) * out[2] + h) * out[3]) *
@@ -230,16 +249,23 @@ ffi::Error DenseKernelGradient(ffi::Buffer<ffi::F32> x, ffi::Buffer<ffi::F32> dy
                   const float* v = input + (((b * in[1] + d + i) * in[2] + h + j) * in[3] +
                                             k) * channels + c0;
                   for (int64_t w = 0; w < out[3]; ++w, g += features, v += channels) {
-                    Lanes lanes;
-                    std::memcpy(&lanes, g, sizeof(lanes));
-                    for (int c = 0; c < 8; ++c) sums[c] += v[c] * lanes;
+                    Lanes lanes[kRows];
+#pragma GCC unroll 2
+                    for (int r = 0; r < kRows; ++r) lanes[r] = reinterpret_cast<const Lanes*>(g)[r];
+#pragma GCC unroll 8
+                    for (int c = 0; c < kGradientChannels; ++c)
+#pragma GCC unroll 2
+                      for (int r = 0; r < kRows; ++r) sums[c][r] += v[c] * lanes[r];
                   }
                 }
               float* target = partial.data() + b * size +
                               (((i * taps[1] + j) * taps[2] + k) * channels + c0) * features +
                               f0;
-              for (int c = 0; c < 8; ++c)
-                std::memcpy(target + c * features, &sums[c], sizeof(Lanes));
+#pragma GCC unroll 8
+              for (int c = 0; c < kGradientChannels; ++c)
+#pragma GCC unroll 2
+                for (int r = 0; r < kRows; ++r)
+                  reinterpret_cast<Lanes*>(target + c * features)[r] = sums[c][r];
             }
   SumSamples(partial.data(), batch, size, result);
   return ffi::Error::Success();

@@ -78,14 +78,6 @@ def available() -> bool:
     return True
 
 
-@functools.cache
-def dense_kernels_pay() -> bool:
-    """Whether the dense kernels beat the folded convolution on this CPU. They keep blocks of 8
-    voxels x 16 channels in registers, 16-float vectors: with AVX-512 they do; with AVX2 the
-    blocks spill, and they ran 3-5x slower than the folded form (AMD EPYC, Zen 3)."""
-    return "avx512f" in _cpu_flags().split()
-
-
 def _cpu_flags() -> str:
     try:
         text = Path("/proc/cpuinfo").read_text()

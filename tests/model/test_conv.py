@@ -29,13 +29,6 @@ def _both(x, w, strides, padding, implementation):
     return native, other
 
 
-@pytest.fixture(params=[True, False], ids=["dense_kernels", "dense_folded"])
-def dense_kernels(request, monkeypatch):
-    """Both routes of the fast form's dense layers, whichever this CPU takes."""
-    monkeypatch.setattr(cpu_kernels, "dense_kernels_pay", lambda: request.param)
-    return request.param
-
-
 @pytest.mark.parametrize("implementation", [folded_conv_general_dilated,
                                             fast_conv_general_dilated], ids=["folded", "fast"])
 @pytest.mark.parametrize(("shape", "kernel", "strides", "padding"), [
@@ -46,8 +39,7 @@ def dense_kernels(request, monkeypatch):
     ((3, 13, 13, 13, 1), (5, 5, 5, 1, 6), (2, 2, 2), "VALID"),
     ((2, 8, 8, 8, 11), (3, 3, 3, 11, 17), (1, 1, 1), ((0, 2), (1, 1), (2, 0))),
 ])
-def test_equals_native_forward_and_gradients(shape, kernel, strides, padding, implementation,
-                                             dense_kernels):
+def test_equals_native_forward_and_gradients(shape, kernel, strides, padding, implementation):
     rng = np.random.default_rng(0)
     x = jnp.asarray(rng.random(shape) < 0.3, dtype=jnp.float32) * rng.normal(size=shape)
     w = jnp.asarray(rng.normal(size=kernel), dtype=jnp.float32)
@@ -82,7 +74,7 @@ def test_auto_picks_the_fast_one_on_the_cpu_and_unknown_names_are_named():
         implementation("winograd")
 
 
-def test_the_dense_kernels_run_only_where_they_pay_and_the_sparse_one_always(dense_kernels):
+def test_the_fast_form_runs_the_sparse_kernel_on_one_channel_and_the_dense_ones_on_more():
     def targets(shape, kernel):
         x, w = jnp.zeros(shape), jnp.zeros(kernel)
         jaxpr = jax.make_jaxpr(jax.grad(lambda w: fast_conv_general_dilated(
@@ -91,10 +83,11 @@ def test_the_dense_kernels_run_only_where_they_pay_and_the_sparse_one_always(den
 
     assert {"voxgrasp_sparse_forward", "voxgrasp_sparse_kernel_gradient"} <= targets(
         (2, 8, 8, 8, 1), (3, 3, 3, 1, 4))
-    assert bool(targets((2, 8, 8, 8, 4), (3, 3, 3, 4, 16))) == dense_kernels
+    assert targets((2, 8, 8, 8, 4), (3, 3, 3, 4, 16)) == {"voxgrasp_dense_forward",
+                                                          "voxgrasp_dense_kernel_gradient"}
 
 
-def test_fast_gradients_are_bitwise_repeatable(dense_kernels):
+def test_fast_gradients_are_bitwise_repeatable():
     """Kernel gradients are summed in a fixed order, whatever the threads did."""
     rng = np.random.default_rng(1)
     for shape, kernel in (((16, 12, 12, 12, 1), (5, 5, 5, 1, 10)),
