@@ -4,9 +4,10 @@ XLA's native 3D convolution is slow on the CPU. The folded form is exact: it sta
 of the input into channels, so each 3D convolution becomes one 2D convolution, for which XLA's CPU
 backend is several times faster. The fast form adds CPU kernels (model.cpu_kernels), faster still:
 for the sparse first layer, for the dense layers and their gradients; and its max pooling has a
-plain scatter for a gradient instead of XLA's select-and-scatter. Each convolution has
+plain scatter for a gradient instead of XLA's select-and-scatter; the first layer with its ReLU
+and pooling is one kernel. Each convolution has
 `lax.conv_general_dilated`'s signature, so it plugs into `flax.nnx.Conv(conv_general_dilated=...)`;
-each pooling has `max_pool(x, size)`'s.
+each pooling has `max_pool(x, size)`'s; `conv_relu_pool(x, kernel, bias, size)` is the three.
 """
 
 import functools
@@ -164,18 +165,67 @@ def _fast_max_pool_backward(size, residuals, dy):
 _fast_max_pool.defvjp(_fast_max_pool_forward, _fast_max_pool_backward)
 
 
+def composed_conv_relu_pool(conv: Callable, max_pool: Callable) -> Callable:
+    """`conv_relu_pool(x, kernel, bias, size)` from a convolution and a max pooling: a stride-1
+    SAME convolution, its bias, ReLU, then max pooling over size^3 windows."""
+    def conv_relu_pool(x, kernel, bias, size: int):
+        return max_pool(nnx.relu(conv(x, kernel, (1, 1, 1), "SAME", dimension_numbers=NDHWC)
+                                 + bias), size)
+    return conv_relu_pool
+
+
+_fast_composed = composed_conv_relu_pool(fast_conv_general_dilated, fast_max_pool)
+_exact_composed = composed_conv_relu_pool(folded_conv_general_dilated, xla_max_pool)
+
+
+def fast_conv_relu_pool(x, kernel, bias, size: int):
+    """`composed_conv_relu_pool` of the fast layers, one CPU kernel where x has one channel (the
+    raw grid) and the windows tile it: the convolution's full-size output is never stored."""
+    tiles = x.ndim == 5 and all(n % size == 0 for n in x.shape[1:4])
+    if not (tiles and x.shape[-1] == 1 and kernel.ndim == 5 and bias.ndim == 1
+            and x.dtype == kernel.dtype == bias.dtype == jax.numpy.float32
+            and cpu_kernels.available()):
+        return _fast_composed(x, kernel, bias, size)
+    padding = lax.padtype_to_pads(x.shape[1:4], kernel.shape[:3], (1, 1, 1), "SAME")
+    return _fused(x, kernel, bias, size, tuple(tuple(p) for p in padding))
+
+
+@functools.partial(jax.custom_vjp, nondiff_argnums=(3, 4))
+def _fused(x, kernel, bias, size, padding):
+    return cpu_kernels.sparse_conv_relu_pool(x, kernel, bias, padding, size)[0]
+
+
+def _fused_forward(x, kernel, bias, size, padding):
+    pooled, argmax = cpu_kernels.sparse_conv_relu_pool(x, kernel, bias, padding, size)
+    return pooled, (x, kernel, bias, argmax)
+
+
+def _fused_backward(size, padding, residuals, dy):
+    x, kernel, bias, argmax = residuals
+    dkernel, dbias = cpu_kernels.sparse_conv_relu_pool_gradient(x, argmax, dy, kernel.shape,
+                                                                padding, size)
+    # The input's gradient, by XLA, is dead code (dropped) when x is data.
+    dx = jax.vjp(lambda v: _exact_composed(v, kernel, bias, size), x)[1](dy)[0]
+    return dx, dkernel, dbias
+
+
+_fused.defvjp(_fused_forward, _fused_backward)
+
+
 @dataclass(frozen=True)
 class Ops:
     """The 3D layers' implementations a model is built with."""
 
     conv: Callable
     max_pool: Callable
+    conv_relu_pool: Callable  # (x, kernel, bias, size): see composed_conv_relu_pool
 
 
 IMPLEMENTATIONS: dict[str, Ops] = {
-    "native": Ops(lax.conv_general_dilated, xla_max_pool),
-    "folded": Ops(folded_conv_general_dilated, xla_max_pool),
-    "fast": Ops(fast_conv_general_dilated, fast_max_pool),
+    "native": Ops(lax.conv_general_dilated, xla_max_pool,
+                  composed_conv_relu_pool(lax.conv_general_dilated, xla_max_pool)),
+    "folded": Ops(folded_conv_general_dilated, xla_max_pool, _exact_composed),
+    "fast": Ops(fast_conv_general_dilated, fast_max_pool, fast_conv_relu_pool),
 }
 
 

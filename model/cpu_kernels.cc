@@ -25,9 +25,18 @@
 // Max pooling (MaxPoolForward, MaxPoolBackward) over non-overlapping windows that tile the input:
 // the forward pass records which element of each window was the first largest, the backward pass
 // sends each gradient there, as XLA's select-and-scatter does.
+//
+// The first layer whole (SparseConvReluPoolForward, SparseConvReluPoolKernelGradient): a stride-1
+// convolution of a one-channel sparse grid, its bias, ReLU and max pooling over windows of P^3
+// that tile its output. The forward pass works through the convolution's output P depth slices
+// at a time in a per-thread buffer, and pools each slab as it is done, so the full-size output
+// (batch x 30^3 x 10 floats for the thesis net) never goes to memory. It records each window's
+// first largest (as MaxPoolForward does), or -1 where ReLU makes the window's gradient zero. The
+// backward pass takes the kernel's and the bias' gradients from those positions alone.
 #include <cstdint>
 #include <algorithm>
 #include <cstring>
+#include <limits>
 #include <vector>
 
 #include "xla/ffi/api/ffi.h"
@@ -321,6 +330,138 @@ ffi::Error MaxPoolBackward(ffi::Buffer<ffi::F32> dy, ffi::Buffer<ffi::S32> argma
   return ffi::Error::Success();
 }
 
+ffi::Error SparseConvReluPoolForward(ffi::Buffer<ffi::F32> x, ffi::Buffer<ffi::F32> kernel,
+                                     ffi::Buffer<ffi::F32> bias, ffi::ResultBuffer<ffi::F32> y,
+                                     ffi::ResultBuffer<ffi::S32> argmax, int64_t pd, int64_t ph,
+                                     int64_t pw, int64_t window) {
+  const auto in = x.dimensions(), taps = kernel.dimensions(), pooled = y->dimensions();
+  const int64_t batch = in[0], depth = in[1], height = in[2], width = in[3];
+  const int64_t features = taps[4], p = window;
+  const int64_t out_h = pooled[2] * p, out_w = pooled[3] * p;
+  const int64_t out_voxels = pooled[1] * p * out_h * out_w;
+  const int64_t pooled_sample = pooled[1] * pooled[2] * pooled[3] * features;
+  const float* input = x.typed_data();
+  const float* weights = kernel.typed_data();
+  const float* offsets = bias.typed_data();
+  float* result = y->typed_data();
+  int32_t* where = argmax->typed_data();
+#pragma omp parallel
+  {
+    std::vector<float> slab(p * out_h * out_w * features);
+    std::vector<int64_t> nonzero;
+    std::vector<float> best(features);
+    std::vector<int32_t> at(features);
+#pragma omp for schedule(dynamic, 1)
+    for (int64_t b = 0; b < batch; ++b) {
+      const float* sample = input + b * depth * height * width;
+      nonzero.clear();
+      for (int64_t v = 0; v < depth * height * width; ++v)
+        if (sample[v] != 0.0f) nonzero.push_back(v);
+      for (int64_t q = 0; q < pooled[1]; ++q) {
+        std::fill(slab.begin(), slab.end(), 0.0f);
+        for (const int64_t v : nonzero) {
+          const int64_t d = v / (height * width), h = v / width % height, w = v % width;
+          const float value = sample[v];
+          for (int64_t i = 0; i < taps[0]; ++i) {
+            const int64_t ud = d + pd - i - q * p;
+            if (ud < 0 || ud >= p) continue;
+            for (int64_t j = 0; j < taps[1]; ++j) {
+              const int64_t uh = h + ph - j;
+              if (uh < 0 || uh >= out_h) continue;
+              for (int64_t k = 0; k < taps[2]; ++k) {
+                const int64_t uw = w + pw - k;
+                if (uw < 0 || uw >= out_w) continue;
+                float* __restrict__ target = slab.data() + ((ud * out_h + uh) * out_w + uw) *
+                                                               features;
+                const float* __restrict__ source =
+                    weights + ((i * taps[1] + j) * taps[2] + k) * features;
+#pragma omp simd
+                for (int64_t f = 0; f < features; ++f) target[f] += value * source[f];
+              }
+            }
+          }
+        }
+        for (int64_t qh = 0; qh < pooled[2]; ++qh)
+          for (int64_t qw = 0; qw < pooled[3]; ++qw) {
+            std::fill(best.begin(), best.end(), -std::numeric_limits<float>::infinity());
+            for (int64_t i = 0; i < p; ++i)
+              for (int64_t j = 0; j < p; ++j)
+                for (int64_t k = 0; k < p; ++k) {
+                  const int64_t voxel = (i * out_h + qh * p + j) * out_w + qw * p + k;
+                  const float* value = slab.data() + voxel * features;
+                  // The flat index of this voxel's first feature in the convolution's output.
+                  const int64_t flat = (b * out_voxels + q * p * out_h * out_w + voxel) *
+                                       features;
+                  for (int64_t f = 0; f < features; ++f) {
+                    const float z = value[f] + offsets[f];  // as XLA adds the bias: last
+                    const bool larger = z > best[f];  // strictly: the first maximum wins
+                    best[f] = larger ? z : best[f];
+                    at[f] = larger ? static_cast<int32_t>(flat + f) : at[f];
+                  }
+                }
+            const int64_t o = b * pooled_sample + ((q * pooled[2] + qh) * pooled[3] + qw) *
+                                                      features;
+            for (int64_t f = 0; f < features; ++f) {
+              result[o + f] = best[f] > 0.0f ? best[f] : 0.0f;
+              where[o + f] = best[f] > 0.0f ? at[f] : -1;
+            }
+          }
+      }
+    }
+  }
+  return ffi::Error::Success();
+}
+
+ffi::Error SparseConvReluPoolKernelGradient(ffi::Buffer<ffi::F32> x, ffi::Buffer<ffi::S32> argmax,
+                                            ffi::Buffer<ffi::F32> dy,
+                                            ffi::ResultBuffer<ffi::F32> dkernel,
+                                            ffi::ResultBuffer<ffi::F32> dbias, int64_t pd,
+                                            int64_t ph, int64_t pw, int64_t window) {
+  const auto in = x.dimensions(), taps = dkernel->dimensions(), pooled = dy.dimensions();
+  const int64_t batch = in[0], depth = in[1], height = in[2], width = in[3];
+  const int64_t features = taps[4], p = window;
+  const int64_t out_h = pooled[2] * p, out_w = pooled[3] * p;
+  const int64_t out_voxels = pooled[1] * p * out_h * out_w;
+  const int64_t pooled_sample = pooled[1] * pooled[2] * pooled[3] * features;
+  const int64_t kernel_size = taps[0] * taps[1] * taps[2] * features;
+  const int64_t size = kernel_size + features;  // the kernel's gradient, then the bias'
+  const float* input = x.typed_data();
+  const int32_t* where = argmax.typed_data();
+  const float* grad = dy.typed_data();
+  std::vector<float> partial(batch * size, 0.0f);
+#pragma omp parallel for schedule(dynamic, 1)
+  for (int64_t b = 0; b < batch; ++b) {
+    const float* sample = input + b * depth * height * width;
+    float* __restrict__ sums = partial.data() + b * size;
+    for (int64_t n = b * pooled_sample; n < (b + 1) * pooled_sample; ++n) {
+      if (where[n] < 0) continue;
+      const float g = grad[n];
+      const int64_t f = where[n] % features, voxel = where[n] / features - b * out_voxels;
+      const int64_t ud = voxel / (out_h * out_w), uh = voxel / out_w % out_h, uw = voxel % out_w;
+      sums[kernel_size + f] += g;
+      for (int64_t i = 0; i < taps[0]; ++i) {
+        const int64_t d = ud - pd + i;
+        if (d < 0 || d >= depth) continue;
+        for (int64_t j = 0; j < taps[1]; ++j) {
+          const int64_t h = uh - ph + j;
+          if (h < 0 || h >= height) continue;
+          for (int64_t k = 0; k < taps[2]; ++k) {
+            const int64_t w = uw - pw + k;
+            if (w < 0 || w >= width) continue;
+            const float value = sample[(d * height + h) * width + w];
+            if (value != 0.0f) sums[((i * taps[1] + j) * taps[2] + k) * features + f] += g * value;
+          }
+        }
+      }
+    }
+  }
+  std::vector<float> total(size);
+  SumSamples(partial.data(), batch, size, total.data());
+  std::memcpy(dkernel->typed_data(), total.data(), kernel_size * sizeof(float));
+  std::memcpy(dbias->typed_data(), total.data() + kernel_size, features * sizeof(float));
+  return ffi::Error::Success();
+}
+
 }  // namespace
 
 #define VOXGRASP_ATTRS                                                                \
@@ -362,3 +503,22 @@ XLA_FFI_DEFINE_HANDLER_SYMBOL(DenseConvForward, DenseForward,
                                   .Arg<ffi::Buffer<ffi::F32>>()
                                   .Arg<ffi::Buffer<ffi::F32>>()
                                   .Ret<ffi::Buffer<ffi::F32>>());
+
+#define VOXGRASP_POOL_ATTRS \
+  .Attr<int64_t>("pd").Attr<int64_t>("ph").Attr<int64_t>("pw").Attr<int64_t>("window")
+
+XLA_FFI_DEFINE_HANDLER_SYMBOL(SparseConvReluPool, SparseConvReluPoolForward,
+                              ffi::Ffi::Bind()
+                                  .Arg<ffi::Buffer<ffi::F32>>()
+                                  .Arg<ffi::Buffer<ffi::F32>>()
+                                  .Arg<ffi::Buffer<ffi::F32>>()
+                                  .Ret<ffi::Buffer<ffi::F32>>()
+                                  .Ret<ffi::Buffer<ffi::S32>>() VOXGRASP_POOL_ATTRS);
+
+XLA_FFI_DEFINE_HANDLER_SYMBOL(SparseConvReluPoolGradient, SparseConvReluPoolKernelGradient,
+                              ffi::Ffi::Bind()
+                                  .Arg<ffi::Buffer<ffi::F32>>()
+                                  .Arg<ffi::Buffer<ffi::S32>>()
+                                  .Arg<ffi::Buffer<ffi::F32>>()
+                                  .Ret<ffi::Buffer<ffi::F32>>()
+                                  .Ret<ffi::Buffer<ffi::F32>>() VOXGRASP_POOL_ATTRS);

@@ -1,8 +1,10 @@
 """CPU kernels for the 3D layers that XLA runs slowly (cpu_kernels.cc), built on first use.
 
 The first layer of a voxel classifier sees a binary grid that is ~3-5 % full: its forward pass and
-kernel gradient visit only the nonzero values. The kernel gradient of the dense layers keeps a
-block of it in registers. Max pooling's gradient (select-and-scatter in XLA) is a plain scatter.
+kernel gradient visit only the nonzero values; followed by ReLU and max pooling, the whole block is
+one kernel, so that its full-size output never goes to memory. The dense layers' kernels keep a
+block of their output, or of their kernel gradient, in registers. Max pooling's gradient
+(select-and-scatter in XLA) is a plain scatter.
 The library is compiled with the system's C++ compiler against the XLA FFI headers that jaxlib
 ships, once per source, compiler and machine, into $VOXGRASP_CACHE (default ~/.cache/voxgrasp).
 `available()` is false where that fails.
@@ -32,7 +34,9 @@ TARGETS = {"sparse_forward": "SparseConvForward",
            "dense_forward": "DenseConvForward",
            "dense_kernel_gradient": "DenseConvKernelGradient",
            "max_pool_forward": "MaxPool3dForward",
-           "max_pool_backward": "MaxPool3dBackward"}
+           "max_pool_backward": "MaxPool3dBackward",
+           "sparse_conv_relu_pool": "SparseConvReluPool",
+           "sparse_conv_relu_pool_gradient": "SparseConvReluPoolGradient"}
 
 
 def cache_dir() -> Path:
@@ -241,3 +245,51 @@ def max_pool_backward(dy, argmax, input_shape):
     _check_int32_indexable("max_pool_backward", "input_shape", input_shape)
     return jax.ffi.ffi_call("voxgrasp_max_pool_backward",
                             jax.ShapeDtypeStruct(input_shape, jnp.float32))(dy, argmax)
+
+
+def _check_conv_relu_pool(target: str, x, kernel_shape, padding, window) -> tuple:
+    """The pooled output's shape: x one-channel, the convolution stride 1 and its output tiled
+    by windows of `window`^3."""
+    _require(x.shape[4] == 1, target, "x.shape[4]", 1, x.shape[4])
+    conv = _check_sparse_geometry(target, x, kernel_shape, (1, 1, 1), padding)
+    _require(window >= 1 and all(n % window == 0 for n in conv[1:4]), target, "window",
+             f"a size dividing the convolution's output {conv[1:4]}", window)
+    _check_int32_indexable(target, "the convolution's output", conv)
+    return (conv[0], *(n // window for n in conv[1:4]), conv[4])
+
+
+def _pool_attributes(padding, window) -> dict:
+    return {"pd": np.int64(padding[0][0]), "ph": np.int64(padding[1][0]),
+            "pw": np.int64(padding[2][0]), "window": np.int64(window)}
+
+
+def sparse_conv_relu_pool(x, kernel, bias, padding, window):
+    """max_pool(relu(conv(x, kernel) + bias), window) of a one-channel grid (stride 1, explicit
+    padding, NDHWC x DHWIO, float32) and each window's first maximum as a flat index into the
+    convolution's output, or -1 where the pooled value is 0 (ReLU passes no gradient)."""
+    for name, array in (("x", x), ("kernel", kernel)):
+        _check_array("sparse_conv_relu_pool", name, array)
+    _require(bias.shape == (kernel.shape[4],) and bias.dtype == jnp.float32,
+             "sparse_conv_relu_pool", "bias", f"float32 of shape ({kernel.shape[4]},)",
+             f"{bias.dtype} of shape {bias.shape}")
+    shape = _check_conv_relu_pool("sparse_conv_relu_pool", x, kernel.shape, padding, window)
+    return jax.ffi.ffi_call("voxgrasp_sparse_conv_relu_pool",
+                            (jax.ShapeDtypeStruct(shape, jnp.float32),
+                             jax.ShapeDtypeStruct(shape, jnp.int32)))(
+        x, kernel, bias, **_pool_attributes(padding, window))
+
+
+def sparse_conv_relu_pool_gradient(x, argmax, dy, kernel_shape, padding, window):
+    """The kernel's and the bias' gradients of `sparse_conv_relu_pool`, summed over the batch."""
+    _check_array("sparse_conv_relu_pool_gradient", "x", x)
+    _check_array("sparse_conv_relu_pool_gradient", "dy", dy)
+    _check_array("sparse_conv_relu_pool_gradient", "argmax", argmax, jnp.int32)
+    shape = _check_conv_relu_pool("sparse_conv_relu_pool_gradient", x, kernel_shape, padding,
+                                  window)
+    for name, array in (("dy", dy), ("argmax", argmax)):
+        _require(array.shape == shape, "sparse_conv_relu_pool_gradient", f"{name}.shape", shape,
+                 array.shape)
+    return jax.ffi.ffi_call("voxgrasp_sparse_conv_relu_pool_gradient",
+                            (jax.ShapeDtypeStruct(tuple(kernel_shape), jnp.float32),
+                             jax.ShapeDtypeStruct((kernel_shape[4],), jnp.float32)))(
+        x, argmax, dy, **_pool_attributes(padding, window))

@@ -52,7 +52,7 @@ class ThesisNet(Net):
         self.convs = nnx.List([
             nnx.Conv(widths[i], widths[i + 1], (k, k, k), padding="SAME",
                      conv_general_dilated=ops.conv, rngs=rngs) for i, k in enumerate(kernels)])
-        self.pools, self.max_pool = tuple(pools), ops.max_pool
+        self.pools, self.conv_relu_pool = tuple(pools), ops.conv_relu_pool
         side = grid
         for pool in pools:
             side = math.ceil(side / pool)
@@ -61,10 +61,9 @@ class ThesisNet(Net):
 
     def features(self, x):
         x = _grids(x)
-        for i, conv in enumerate(self.convs):
-            x = nnx.relu(conv(x))
-            if i < len(self.pools):
-                x = self.max_pool(x, self.pools[i])
+        for conv, pool in zip(self.convs[:-1], self.pools, strict=True):
+            x = self.conv_relu_pool(x, conv.kernel[...], conv.bias[...], pool)
+        x = nnx.relu(self.convs[-1](x))
         return nnx.relu(self.hidden(x.reshape(x.shape[0], -1)))
 
 

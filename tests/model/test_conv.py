@@ -11,6 +11,7 @@ from model import cpu_kernels
 from model.conv import (
     NDHWC,
     fast_conv_general_dilated,
+    fast_conv_relu_pool,
     fast_max_pool,
     folded_conv_general_dilated,
     implementation,
@@ -192,3 +193,68 @@ def test_fast_max_pool_sends_a_tied_gradient_to_the_first_maximum_as_xla_does():
     for got, want in zip(_pool_value_and_vjp(fast_max_pool, binary, 2, weights),
                          _pool_value_and_vjp(xla_max_pool, binary, 2, weights), strict=True):
         np.testing.assert_array_equal(got, want)
+
+
+def _conv_relu_pool_and_gradients(conv_relu_pool, size):
+    def run(x, w, b, cotangent):
+        out, layer_vjp = jax.vjp(lambda x, w, b: conv_relu_pool(x, w, b, size), x, w, b)
+        return out, *layer_vjp(cotangent)
+    return jax.jit(run)
+
+
+@pytest.mark.parametrize(("shape", "kernel", "size"), [
+    ((2, 12, 12, 12, 1), (5, 5, 5, 1, 10), 3),
+    ((3, 8, 6, 10, 1), (3, 5, 3, 1, 4), 2),
+    ((2, 10, 10, 10, 1), (5, 5, 5, 1, 6), 3),   # windows that do not tile: the composed layers
+    ((2, 8, 8, 8, 3), (3, 3, 3, 3, 5), 2),      # more than one channel: the composed layers
+])
+def test_fast_conv_relu_pool_equals_the_native_layers_with_their_gradients(shape, kernel, size):
+    rng = np.random.default_rng(3)
+    x = jnp.asarray(rng.random(shape) < 0.1, dtype=jnp.float32) * rng.normal(size=shape)
+    w = jnp.asarray(rng.normal(size=kernel), dtype=jnp.float32)
+    b = jnp.asarray(rng.normal(size=kernel[-1]), dtype=jnp.float32)
+    native = _conv_relu_pool_and_gradients(implementation("native").conv_relu_pool, size)
+    pooled = jax.eval_shape(lambda: implementation("native").conv_relu_pool(x, w, b, size))
+    cotangent = jnp.asarray(rng.normal(size=pooled.shape), dtype=jnp.float32)
+    expected = native(x, w, b, cotangent)
+    actual = _conv_relu_pool_and_gradients(implementation("fast").conv_relu_pool, size)(
+        x, w, b, cotangent)
+    for got, want in zip(actual, expected, strict=True):
+        np.testing.assert_allclose(got, want, rtol=1e-5, atol=1e-5)
+
+
+def test_the_raw_grid_goes_through_conv_relu_pool_in_one_kernel_with_the_unfused_outputs():
+    rng = np.random.default_rng(4)
+    x = jnp.asarray(rng.random((4, 9, 9, 9, 1)) < 0.05, dtype=jnp.float32)
+    w = jnp.asarray(rng.normal(size=(5, 5, 5, 1, 10)), dtype=jnp.float32)
+    b = jnp.asarray(rng.normal(size=10), dtype=jnp.float32)
+    fused = implementation("fast").conv_relu_pool
+    jaxpr = str(jax.make_jaxpr(jax.grad(lambda w, b: fused(x, w, b, 3).sum(), (0, 1)))(w, b))
+    assert set(re.findall(r"voxgrasp_\w+", jaxpr)) == {
+        "voxgrasp_sparse_conv_relu_pool", "voxgrasp_sparse_conv_relu_pool_gradient"}
+    unfused = jax.numpy.maximum(fast_conv_general_dilated(
+        x, w, (1, 1, 1), "SAME", dimension_numbers=NDHWC) + b, 0)
+    np.testing.assert_array_equal(jax.jit(fused, static_argnums=3)(x, w, b, 3),
+                                  xla_max_pool(unfused, 3))
+
+
+def test_windows_that_relu_zeroes_pass_no_gradient():
+    x = jnp.ones((1, 6, 6, 6, 1), jnp.float32)
+    w = jnp.full((3, 3, 3, 1, 2), 0.1, jnp.float32)
+    b = jnp.asarray([-10.0, 0.0], jnp.float32)   # feature 0: every value below 0
+    dw, db = jax.grad(
+        lambda w, b: implementation("fast").conv_relu_pool(x, w, b, 2).sum(), (0, 1))(w, b)
+    assert db[0] == 0 and not np.any(dw[..., 0])
+    assert db[1] == 27 and np.all(dw[..., 1] > 0)   # 27 windows, each sends its gradient once
+
+
+def test_fused_gradients_are_bitwise_repeatable():
+    rng = np.random.default_rng(5)
+    x = jnp.asarray(rng.random((16, 12, 12, 12, 1)) < 0.2, dtype=jnp.float32)
+    w = jnp.asarray(rng.normal(size=(5, 5, 5, 1, 10)), dtype=jnp.float32)
+    b = jnp.asarray(rng.normal(size=10), dtype=jnp.float32)
+    grad = jax.jit(jax.grad(lambda w, b: (fast_conv_relu_pool(x, w, b, 3)**2).sum(), (0, 1)))
+    first = [np.asarray(g) for g in grad(w, b)]
+    for _ in range(5):
+        for got, want in zip(grad(w, b), first, strict=True):
+            np.testing.assert_array_equal(np.asarray(got), want)

@@ -92,6 +92,26 @@ def _registered():
         "max_pool_backward: input_shape must be dy.shape (1, 2, 2, 2, 16) with its spatial "
         "sizes multiplied by the window, got (1, 5, 4, 4, 16)",
         id="max_pool_backward-input-shape"),
+    pytest.param(
+        lambda: cpu_kernels.sparse_conv_relu_pool(_zeros(1, 6, 6, 6, 2), _zeros(3, 3, 3, 2, 4),
+                                                  _zeros(4), SAME_3, 2),
+        "sparse_conv_relu_pool: x.shape[4] must be 1, got 2", id="conv_relu_pool-channels"),
+    pytest.param(
+        lambda: cpu_kernels.sparse_conv_relu_pool(_zeros(1, 6, 6, 6, 1), _zeros(3, 3, 3, 1, 4),
+                                                  _zeros(4), SAME_3, 4),
+        "sparse_conv_relu_pool: window must be a size dividing the convolution's output "
+        "(6, 6, 6), got 4", id="conv_relu_pool-window-not-tiling"),
+    pytest.param(
+        lambda: cpu_kernels.sparse_conv_relu_pool(_zeros(1, 6, 6, 6, 1), _zeros(3, 3, 3, 1, 4),
+                                                  _zeros(3), SAME_3, 2),
+        "sparse_conv_relu_pool: bias must be float32 of shape (4,), got float32 of shape (3,)",
+        id="conv_relu_pool-bias"),
+    pytest.param(
+        lambda: cpu_kernels.sparse_conv_relu_pool_gradient(
+            _zeros(1, 6, 6, 6, 1), _zeros(1, 3, 3, 3, 4, dtype=jnp.int32), _zeros(1, 3, 3, 3, 5),
+            (3, 3, 3, 1, 4), SAME_3, 2),
+        "sparse_conv_relu_pool_gradient: dy.shape must be (1, 3, 3, 3, 4), got (1, 3, 3, 3, 5)",
+        id="conv_relu_pool_gradient-dy-shape"),
 ])
 def test_a_call_that_breaks_a_precondition_is_refused(call, message):
     with pytest.raises(KernelPreconditionError, match=re.escape(message)):
