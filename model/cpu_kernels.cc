@@ -15,8 +15,8 @@
 // channels. The input gradient of a convolution is one too (flipped kernel, padded gradient).
 //
 // Dense kernel gradient (DenseConvKernelGradient), stride 1: the caller pads the input
-// spatially (so no tap falls outside it) and its channels to a multiple of 8, and the output
-// gradient's channels to a multiple of 16. For each tap, an 8 x 16 block of the gradient stays in
+// spatially (so no tap falls outside it) and the output gradient's channels to a multiple of 16.
+// For each tap, a block of the gradient (up to kGradientChannels input channels x 16) stays in
 // registers while it sums over all output voxels of a sample.
 //
 // Kernel gradients are summed per sample, then over the samples in order, so that they do not
@@ -160,11 +160,11 @@ ffi::Error KernelGradient(ffi::Buffer<ffi::F32> x, ffi::Buffer<ffi::F32> dy,
 // A block of 16 output channels is kRows native vectors: one with AVX-512, two with AVX2. The
 // accumulators of a block must stay in registers (32 with AVX-512, 16 with AVX2), so the blocks
 // are 8 voxels x 16 channels with AVX-512 and 6 x 16 with AVX2; the kernel gradient's are 8
-// and 4 input channels x 16.
+// and 6 input channels x 16.
 #ifdef __AVX512F__
 constexpr int kLanes = 16, kBlock = 8, kGradientChannels = 8;
 #else
-constexpr int kLanes = 8, kBlock = 6, kGradientChannels = 4;
+constexpr int kLanes = 8, kBlock = 6, kGradientChannels = 6;
 #endif
 constexpr int kRows = 16 / kLanes;
 // Unaligned, and may alias floats: loads and stores through it keep the accumulators' addresses
@@ -234,6 +234,43 @@ ffi::Error DenseForward(ffi::Buffer<ffi::F32> x, ffi::Buffer<ffi::F32> kernel,
   return ffi::Error::Success();
 }
 
+// The kernel gradient of C input channels from c0 x 16 output channels from f0, at tap (i, j, k),
+// summed over the output voxels of sample b.
+template <int C>
+void GradientBlock(const float* input, const float* grad, float* target,
+                   ffi::Span<const int64_t> in, ffi::Span<const int64_t> out, int64_t b,
+                   int64_t i, int64_t j, int64_t k, int64_t c0, int64_t f0) {
+  const int64_t channels = in[4], features = out[4];
+  Lanes sums[C][kRows] = {};
+  for (int64_t d = 0; d < out[1]; ++d)
+    for (int64_t h = 0; h < out[2]; ++h) {
+      const float* g = grad + (((b * out[1] + d) * out[2] + h) * out[3]) * features + f0;
+      const float* v = input + (((b * in[1] + d + i) * in[2] + h + j) * in[3] + k) * channels +
+                       c0;
+      for (int64_t w = 0; w < out[3]; ++w, g += features, v += channels) {
+        Lanes lanes[kRows];
+#pragma GCC unroll 2
+        for (int r = 0; r < kRows; ++r) lanes[r] = reinterpret_cast<const Lanes*>(g)[r];
+#pragma GCC unroll 8
+        for (int c = 0; c < C; ++c)
+#pragma GCC unroll 2
+          for (int r = 0; r < kRows; ++r) sums[c][r] += v[c] * lanes[r];
+      }
+    }
+#pragma GCC unroll 8
+  for (int c = 0; c < C; ++c)
+#pragma GCC unroll 2
+    for (int r = 0; r < kRows; ++r) reinterpret_cast<Lanes*>(target + c * features)[r] = sums[c][r];
+}
+
+using GradientFunction = void (*)(const float*, const float*, float*, ffi::Span<const int64_t>,
+                                  ffi::Span<const int64_t>, int64_t, int64_t, int64_t, int64_t,
+                                  int64_t, int64_t);
+constexpr GradientFunction kGradientBlocks[] = {
+    nullptr,          GradientBlock<1>, GradientBlock<2>, GradientBlock<3>, GradientBlock<4>,
+    GradientBlock<5>, GradientBlock<6>, GradientBlock<7>, GradientBlock<8>};
+static_assert(kGradientChannels < sizeof(kGradientBlocks) / sizeof(kGradientBlocks[0]));
+
 ffi::Error DenseKernelGradient(ffi::Buffer<ffi::F32> x, ffi::Buffer<ffi::F32> dy,
                                ffi::ResultBuffer<ffi::F32> dkernel) {
   const auto in = x.dimensions(), out = dy.dimensions(), taps = dkernel->dimensions();
@@ -241,7 +278,6 @@ ffi::Error DenseKernelGradient(ffi::Buffer<ffi::F32> x, ffi::Buffer<ffi::F32> dy
   const int64_t size = taps[0] * taps[1] * taps[2] * channels * features;
   const float* input = x.typed_data();
   const float* grad = dy.typed_data();
-  float* result = dkernel->typed_data();
   std::vector<float> partial(batch * size, 0.0f);
 #pragma omp parallel for schedule(dynamic, 1)
   for (int64_t b = 0; b < batch; ++b)
@@ -249,34 +285,13 @@ ffi::Error DenseKernelGradient(ffi::Buffer<ffi::F32> x, ffi::Buffer<ffi::F32> dy
       for (int64_t j = 0; j < taps[1]; ++j)
         for (int64_t k = 0; k < taps[2]; ++k)
           for (int64_t c0 = 0; c0 < channels; c0 += kGradientChannels)
-            for (int64_t f0 = 0; f0 < features; f0 += 16) {
-              Lanes sums[kGradientChannels][kRows] = {};
-              for (int64_t d = 0; d < out[1]; ++d)
-                for (int64_t h = 0; h < out[2]; ++h) {
-                  const float* g = grad + (((b * out[1] + d) * out[2] + h) * out[3]) *
-                                              features + f0;
-                  const float* v = input + (((b * in[1] + d + i) * in[2] + h + j) * in[3] +
-                                            k) * channels + c0;
-                  for (int64_t w = 0; w < out[3]; ++w, g += features, v += channels) {
-                    Lanes lanes[kRows];
-#pragma GCC unroll 2
-                    for (int r = 0; r < kRows; ++r) lanes[r] = reinterpret_cast<const Lanes*>(g)[r];
-#pragma GCC unroll 8
-                    for (int c = 0; c < kGradientChannels; ++c)
-#pragma GCC unroll 2
-                      for (int r = 0; r < kRows; ++r) sums[c][r] += v[c] * lanes[r];
-                  }
-                }
-              float* target = partial.data() + b * size +
-                              (((i * taps[1] + j) * taps[2] + k) * channels + c0) * features +
-                              f0;
-#pragma GCC unroll 8
-              for (int c = 0; c < kGradientChannels; ++c)
-#pragma GCC unroll 2
-                for (int r = 0; r < kRows; ++r)
-                  reinterpret_cast<Lanes*>(target + c * features)[r] = sums[c][r];
-            }
-  SumSamples(partial.data(), batch, size, result);
+            for (int64_t f0 = 0; f0 < features; f0 += 16)
+              kGradientBlocks[std::min<int64_t>(kGradientChannels, channels - c0)](
+                  input, grad,
+                  partial.data() + b * size +
+                      (((i * taps[1] + j) * taps[2] + k) * channels + c0) * features + f0,
+                  in, out, b, i, j, k, c0, f0);
+  SumSamples(partial.data(), batch, size, dkernel->typed_data());
   return ffi::Error::Success();
 }
 

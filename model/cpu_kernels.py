@@ -190,14 +190,14 @@ def dense_forward_aligned(x, kernel):
 
 def dense_kernel_gradient(x, dy, padding):
     """The kernel gradient of a stride-1 3D convolution, summed over the batch on the CPU."""
-    channels, features = x.shape[4], dy.shape[4]
-    x = jnp.pad(x, ((0, 0), *padding, (0, -channels % 8)))
+    features = dy.shape[4]
+    x = jnp.pad(x, ((0, 0), *padding, (0, 0)))
     dy = jnp.pad(dy, ((0, 0),) * 4 + ((0, -features % 16),))
-    return dense_kernel_gradient_aligned(x, dy)[..., :channels, :features]
+    return dense_kernel_gradient_aligned(x, dy)[..., :features]
 
 
 def dense_kernel_gradient_aligned(x, dy):
-    """`dense_kernel_gradient` without padding: x.shape[4] a multiple of 8, dy.shape[4] of 16.
+    """`dense_kernel_gradient` without padding: dy.shape[4] a multiple of 16.
 
     x is padded spatially already: the kernel's taps are x's spatial shape less dy's, plus 1.
     """
@@ -205,7 +205,6 @@ def dense_kernel_gradient_aligned(x, dy):
     _check_array("dense_kernel_gradient", "dy", dy)
     _require(dy.shape[0] == x.shape[0], "dense_kernel_gradient", "dy.shape[0]",
              f"x.shape[0] = {x.shape[0]}", dy.shape[0])
-    _check_multiple("dense_kernel_gradient", "x.shape[4]", x.shape[4], 8)
     _check_multiple("dense_kernel_gradient", "dy.shape[4]", dy.shape[4], 16)
     taps = tuple(n - m + 1 for n, m in zip(x.shape[1:4], dy.shape[1:4], strict=True))
     _require(all(k >= 1 for k in taps), "dense_kernel_gradient", "dy.shape[1:4]",

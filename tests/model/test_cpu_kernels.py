@@ -59,11 +59,6 @@ def _registered():
         "dense_forward: x.shape[1:4] must be at least the kernel's (3, 3, 3), got (2, 6, 6)",
         id="dense_forward-input-smaller-than-kernel"),
     pytest.param(
-        lambda: cpu_kernels.dense_kernel_gradient_aligned(_zeros(1, 6, 6, 6, 3),
-                                                          _zeros(1, 4, 4, 4, 16)),
-        "dense_kernel_gradient: x.shape[4] must be a multiple of 8, got 3",
-        id="dense_kernel_gradient-channels-multiple"),
-    pytest.param(
         lambda: cpu_kernels.dense_kernel_gradient_aligned(_zeros(1, 6, 6, 6, 8),
                                                           _zeros(1, 4, 4, 4, 5)),
         "dense_kernel_gradient: dy.shape[4] must be a multiple of 16, got 5",
