@@ -180,9 +180,8 @@ _exact_composed = composed_conv_relu_pool(folded_conv_general_dilated, xla_max_p
 
 def fast_conv_relu_pool(x, kernel, bias, size: int):
     """`composed_conv_relu_pool` of the fast layers, one CPU kernel where x has one channel (the
-    raw grid) and the windows tile it: the convolution's full-size output is never stored."""
-    tiles = x.ndim == 5 and all(n % size == 0 for n in x.shape[1:4])
-    if not (tiles and x.shape[-1] == 1 and kernel.ndim == 5 and bias.ndim == 1
+    raw grid): the convolution's full-size output is never stored."""
+    if not (x.ndim == 5 and x.shape[-1] == 1 and kernel.ndim == 5 and bias.ndim == 1
             and x.dtype == kernel.dtype == bias.dtype == jax.numpy.float32
             and cpu_kernels.available()):
         return _fast_composed(x, kernel, bias, size)

@@ -28,7 +28,7 @@
 //
 // The first layer whole (SparseConvReluPoolForward, SparseConvReluPoolKernelGradient): a stride-1
 // convolution of a one-channel sparse grid, its bias, ReLU and max pooling over windows of P^3
-// that tile its output. The forward pass works through the convolution's output P depth slices
+// with stride P (XLA's SAME pooling, windows clipped at the edges). The forward pass works through the convolution's output P depth slices
 // at a time in a per-thread buffer, and pools each slab as it is done, so the full-size output
 // (batch x 30^3 x 10 floats for the thesis net) never goes to memory. It records each window's
 // first largest (as MaxPoolForward does), or -1 where ReLU makes the window's gradient zero. The
@@ -345,16 +345,34 @@ ffi::Error MaxPoolBackward(ffi::Buffer<ffi::F32> dy, ffi::Buffer<ffi::S32> argma
   return ffi::Error::Success();
 }
 
+// The fused first layer's shapes: the input's, the kernel's taps, the convolution's padding (low)
+// and output, and the pooling's window, padding (low: XLA's SAME may start a window before the
+// first voxel) and output.
+struct PoolGeometry {
+  int64_t batch, in[3], taps[3], features, pad[3], out[3], window, low[3], pooled[3];
+  int64_t out_voxels() const { return out[0] * out[1] * out[2]; }
+  int64_t pooled_sample() const { return pooled[0] * pooled[1] * pooled[2] * features; }
+};
+
+PoolGeometry MakePoolGeometry(ffi::Span<const int64_t> input, ffi::Span<const int64_t> kernel,
+                              ffi::Span<const int64_t> pooled, int64_t pd, int64_t ph,
+                              int64_t pw, int64_t od, int64_t oh, int64_t ow, int64_t window,
+                              int64_t ld, int64_t lh, int64_t lw) {
+  PoolGeometry g{input[0], {input[1], input[2], input[3]}, {kernel[0], kernel[1], kernel[2]},
+                 kernel[4], {pd, ph, pw}, {od, oh, ow}, window, {ld, lh, lw},
+                 {pooled[1], pooled[2], pooled[3]}};
+  return g;
+}
+
 ffi::Error SparseConvReluPoolForward(ffi::Buffer<ffi::F32> x, ffi::Buffer<ffi::F32> kernel,
                                      ffi::Buffer<ffi::F32> bias, ffi::ResultBuffer<ffi::F32> y,
                                      ffi::ResultBuffer<ffi::S32> argmax, int64_t pd, int64_t ph,
-                                     int64_t pw, int64_t window) {
-  const auto in = x.dimensions(), taps = kernel.dimensions(), pooled = y->dimensions();
-  const int64_t batch = in[0], depth = in[1], height = in[2], width = in[3];
-  const int64_t features = taps[4], p = window;
-  const int64_t out_h = pooled[2] * p, out_w = pooled[3] * p;
-  const int64_t out_voxels = pooled[1] * p * out_h * out_w;
-  const int64_t pooled_sample = pooled[1] * pooled[2] * pooled[3] * features;
+                                     int64_t pw, int64_t od, int64_t oh, int64_t ow,
+                                     int64_t window, int64_t ld, int64_t lh, int64_t lw) {
+  const PoolGeometry g = MakePoolGeometry(x.dimensions(), kernel.dimensions(), y->dimensions(),
+                                          pd, ph, pw, od, oh, ow, window, ld, lh, lw);
+  const int64_t features = g.features, p = g.window, plane = g.out[1] * g.out[2];
+  const int64_t in_voxels = g.in[0] * g.in[1] * g.in[2];
   const float* input = x.typed_data();
   const float* weights = kernel.typed_data();
   const float* offsets = bias.typed_data();
@@ -362,51 +380,57 @@ ffi::Error SparseConvReluPoolForward(ffi::Buffer<ffi::F32> x, ffi::Buffer<ffi::F
   int32_t* where = argmax->typed_data();
 #pragma omp parallel
   {
-    std::vector<float> slab(p * out_h * out_w * features);
+    std::vector<float> slab(p * plane * features);
     std::vector<int64_t> nonzero;
     std::vector<float> best(features);
     std::vector<int32_t> at(features);
 #pragma omp for schedule(dynamic, 1)
-    for (int64_t b = 0; b < batch; ++b) {
-      const float* sample = input + b * depth * height * width;
+    for (int64_t b = 0; b < g.batch; ++b) {
+      const float* sample = input + b * in_voxels;
       nonzero.clear();
-      for (int64_t v = 0; v < depth * height * width; ++v)
+      for (int64_t v = 0; v < in_voxels; ++v)
         if (sample[v] != 0.0f) nonzero.push_back(v);
-      for (int64_t q = 0; q < pooled[1]; ++q) {
+      for (int64_t q = 0; q < g.pooled[0]; ++q) {
+        const int64_t first = q * p - g.low[0];  // the slab's first output depth
         std::fill(slab.begin(), slab.end(), 0.0f);
         for (const int64_t v : nonzero) {
-          const int64_t d = v / (height * width), h = v / width % height, w = v % width;
+          const int64_t d = v / (g.in[1] * g.in[2]), h = v / g.in[2] % g.in[1], w = v % g.in[2];
           const float value = sample[v];
-          for (int64_t i = 0; i < taps[0]; ++i) {
-            const int64_t ud = d + pd - i - q * p;
-            if (ud < 0 || ud >= p) continue;
-            for (int64_t j = 0; j < taps[1]; ++j) {
-              const int64_t uh = h + ph - j;
-              if (uh < 0 || uh >= out_h) continue;
-              for (int64_t k = 0; k < taps[2]; ++k) {
-                const int64_t uw = w + pw - k;
-                if (uw < 0 || uw >= out_w) continue;
-                float* __restrict__ target = slab.data() + ((ud * out_h + uh) * out_w + uw) *
-                                                               features;
+          for (int64_t i = 0; i < g.taps[0]; ++i) {
+            const int64_t ud = d + g.pad[0] - i;
+            if (ud < std::max<int64_t>(first, 0) || ud >= std::min(first + p, g.out[0])) continue;
+            for (int64_t j = 0; j < g.taps[1]; ++j) {
+              const int64_t uh = h + g.pad[1] - j;
+              if (uh < 0 || uh >= g.out[1]) continue;
+              for (int64_t k = 0; k < g.taps[2]; ++k) {
+                const int64_t uw = w + g.pad[2] - k;
+                if (uw < 0 || uw >= g.out[2]) continue;
+                float* __restrict__ target =
+                    slab.data() + ((ud - first) * plane + uh * g.out[2] + uw) * features;
                 const float* __restrict__ source =
-                    weights + ((i * taps[1] + j) * taps[2] + k) * features;
+                    weights + ((i * g.taps[1] + j) * g.taps[2] + k) * features;
 #pragma omp simd
                 for (int64_t f = 0; f < features; ++f) target[f] += value * source[f];
               }
             }
           }
         }
-        for (int64_t qh = 0; qh < pooled[2]; ++qh)
-          for (int64_t qw = 0; qw < pooled[3]; ++qw) {
+        for (int64_t qh = 0; qh < g.pooled[1]; ++qh)
+          for (int64_t qw = 0; qw < g.pooled[2]; ++qw) {
             std::fill(best.begin(), best.end(), -std::numeric_limits<float>::infinity());
-            for (int64_t i = 0; i < p; ++i)
-              for (int64_t j = 0; j < p; ++j)
+            for (int64_t i = 0; i < p; ++i) {
+              const int64_t ud = first + i;
+              if (ud < 0 || ud >= g.out[0]) continue;  // padding: XLA's -inf
+              for (int64_t j = 0; j < p; ++j) {
+                const int64_t uh = qh * p - g.low[1] + j;
+                if (uh < 0 || uh >= g.out[1]) continue;
                 for (int64_t k = 0; k < p; ++k) {
-                  const int64_t voxel = (i * out_h + qh * p + j) * out_w + qw * p + k;
-                  const float* value = slab.data() + voxel * features;
+                  const int64_t uw = qw * p - g.low[2] + k;
+                  if (uw < 0 || uw >= g.out[2]) continue;
+                  const float* value = slab.data() + (i * plane + uh * g.out[2] + uw) * features;
                   // The flat index of this voxel's first feature in the convolution's output.
-                  const int64_t flat = (b * out_voxels + q * p * out_h * out_w + voxel) *
-                                       features;
+                  const int64_t flat =
+                      (b * g.out_voxels() + ud * plane + uh * g.out[2] + uw) * features;
                   for (int64_t f = 0; f < features; ++f) {
                     const float z = value[f] + offsets[f];  // as XLA adds the bias: last
                     const bool larger = z > best[f];  // strictly: the first maximum wins
@@ -414,8 +438,10 @@ ffi::Error SparseConvReluPoolForward(ffi::Buffer<ffi::F32> x, ffi::Buffer<ffi::F
                     at[f] = larger ? static_cast<int32_t>(flat + f) : at[f];
                   }
                 }
-            const int64_t o = b * pooled_sample + ((q * pooled[2] + qh) * pooled[3] + qw) *
-                                                      features;
+              }
+            }
+            const int64_t o = b * g.pooled_sample() +
+                              ((q * g.pooled[1] + qh) * g.pooled[2] + qw) * features;
             for (int64_t f = 0; f < features; ++f) {
               result[o + f] = best[f] > 0.0f ? best[f] : 0.0f;
               where[o + f] = best[f] > 0.0f ? at[f] : -1;
@@ -431,47 +457,49 @@ ffi::Error SparseConvReluPoolKernelGradient(ffi::Buffer<ffi::F32> x, ffi::Buffer
                                             ffi::Buffer<ffi::F32> dy,
                                             ffi::ResultBuffer<ffi::F32> dkernel,
                                             ffi::ResultBuffer<ffi::F32> dbias, int64_t pd,
-                                            int64_t ph, int64_t pw, int64_t window) {
-  const auto in = x.dimensions(), taps = dkernel->dimensions(), pooled = dy.dimensions();
-  const int64_t batch = in[0], depth = in[1], height = in[2], width = in[3];
-  const int64_t features = taps[4], p = window;
-  const int64_t out_h = pooled[2] * p, out_w = pooled[3] * p;
-  const int64_t out_voxels = pooled[1] * p * out_h * out_w;
-  const int64_t pooled_sample = pooled[1] * pooled[2] * pooled[3] * features;
-  const int64_t kernel_size = taps[0] * taps[1] * taps[2] * features;
+                                            int64_t ph, int64_t pw, int64_t od, int64_t oh,
+                                            int64_t ow, int64_t window, int64_t ld, int64_t lh,
+                                            int64_t lw) {
+  const PoolGeometry g = MakePoolGeometry(x.dimensions(), dkernel->dimensions(),
+                                          dy.dimensions(), pd, ph, pw, od, oh, ow, window, ld,
+                                          lh, lw);
+  const int64_t features = g.features, plane = g.out[1] * g.out[2];
+  const int64_t in_voxels = g.in[0] * g.in[1] * g.in[2];
+  const int64_t kernel_size = g.taps[0] * g.taps[1] * g.taps[2] * features;
   const int64_t size = kernel_size + features;  // the kernel's gradient, then the bias'
   const float* input = x.typed_data();
   const int32_t* where = argmax.typed_data();
   const float* grad = dy.typed_data();
-  std::vector<float> partial(batch * size, 0.0f);
+  std::vector<float> partial(g.batch * size, 0.0f);
 #pragma omp parallel for schedule(dynamic, 1)
-  for (int64_t b = 0; b < batch; ++b) {
-    const float* sample = input + b * depth * height * width;
+  for (int64_t b = 0; b < g.batch; ++b) {
+    const float* sample = input + b * in_voxels;
     float* __restrict__ sums = partial.data() + b * size;
-    for (int64_t n = b * pooled_sample; n < (b + 1) * pooled_sample; ++n) {
+    for (int64_t n = b * g.pooled_sample(); n < (b + 1) * g.pooled_sample(); ++n) {
       if (where[n] < 0) continue;
-      const float g = grad[n];
-      const int64_t f = where[n] % features, voxel = where[n] / features - b * out_voxels;
-      const int64_t ud = voxel / (out_h * out_w), uh = voxel / out_w % out_h, uw = voxel % out_w;
-      sums[kernel_size + f] += g;
-      for (int64_t i = 0; i < taps[0]; ++i) {
-        const int64_t d = ud - pd + i;
-        if (d < 0 || d >= depth) continue;
-        for (int64_t j = 0; j < taps[1]; ++j) {
-          const int64_t h = uh - ph + j;
-          if (h < 0 || h >= height) continue;
-          for (int64_t k = 0; k < taps[2]; ++k) {
-            const int64_t w = uw - pw + k;
-            if (w < 0 || w >= width) continue;
-            const float value = sample[(d * height + h) * width + w];
-            if (value != 0.0f) sums[((i * taps[1] + j) * taps[2] + k) * features + f] += g * value;
+      const float gradient = grad[n];
+      const int64_t f = where[n] % features, voxel = where[n] / features - b * g.out_voxels();
+      const int64_t ud = voxel / plane, uh = voxel / g.out[2] % g.out[1], uw = voxel % g.out[2];
+      sums[kernel_size + f] += gradient;
+      for (int64_t i = 0; i < g.taps[0]; ++i) {
+        const int64_t d = ud - g.pad[0] + i;
+        if (d < 0 || d >= g.in[0]) continue;
+        for (int64_t j = 0; j < g.taps[1]; ++j) {
+          const int64_t h = uh - g.pad[1] + j;
+          if (h < 0 || h >= g.in[1]) continue;
+          for (int64_t k = 0; k < g.taps[2]; ++k) {
+            const int64_t w = uw - g.pad[2] + k;
+            if (w < 0 || w >= g.in[2]) continue;
+            const float value = sample[(d * g.in[1] + h) * g.in[2] + w];
+            if (value != 0.0f)
+              sums[((i * g.taps[1] + j) * g.taps[2] + k) * features + f] += gradient * value;
           }
         }
       }
     }
   }
   std::vector<float> total(size);
-  SumSamples(partial.data(), batch, size, total.data());
+  SumSamples(partial.data(), g.batch, size, total.data());
   std::memcpy(dkernel->typed_data(), total.data(), kernel_size * sizeof(float));
   std::memcpy(dbias->typed_data(), total.data() + kernel_size, features * sizeof(float));
   return ffi::Error::Success();
@@ -519,8 +547,10 @@ XLA_FFI_DEFINE_HANDLER_SYMBOL(DenseConvForward, DenseForward,
                                   .Arg<ffi::Buffer<ffi::F32>>()
                                   .Ret<ffi::Buffer<ffi::F32>>());
 
-#define VOXGRASP_POOL_ATTRS \
-  .Attr<int64_t>("pd").Attr<int64_t>("ph").Attr<int64_t>("pw").Attr<int64_t>("window")
+#define VOXGRASP_POOL_ATTRS                                                             \
+  .Attr<int64_t>("pd").Attr<int64_t>("ph").Attr<int64_t>("pw").Attr<int64_t>("od")      \
+      .Attr<int64_t>("oh").Attr<int64_t>("ow").Attr<int64_t>("window").Attr<int64_t>("ld") \
+      .Attr<int64_t>("lh").Attr<int64_t>("lw")
 
 XLA_FFI_DEFINE_HANDLER_SYMBOL(SparseConvReluPool, SparseConvReluPoolForward,
                               ffi::Ffi::Bind()

@@ -27,6 +27,7 @@ from pathlib import Path
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax import lax
 
 SOURCE = Path(__file__).with_name("cpu_kernels.cc")
 TARGETS = {"sparse_forward": "SparseConvForward",
@@ -247,35 +248,39 @@ def max_pool_backward(dy, argmax, input_shape):
 
 
 def _check_conv_relu_pool(target: str, x, kernel_shape, padding, window) -> tuple:
-    """The pooled output's shape: x one-channel, the convolution stride 1 and its output tiled
-    by windows of `window`^3."""
+    """The convolution's and the pooled output's shapes: x one-channel, the convolution stride 1,
+    the pooling XLA's SAME over `window`^3 windows with stride `window`."""
     _require(x.shape[4] == 1, target, "x.shape[4]", 1, x.shape[4])
     conv = _check_sparse_geometry(target, x, kernel_shape, (1, 1, 1), padding)
-    _require(window >= 1 and all(n % window == 0 for n in conv[1:4]), target, "window",
-             f"a size dividing the convolution's output {conv[1:4]}", window)
+    _require(isinstance(window, int) and window >= 1, target, "window", "a positive int", window)
     _check_int32_indexable(target, "the convolution's output", conv)
-    return (conv[0], *(n // window for n in conv[1:4]), conv[4])
+    return conv, (conv[0], *(-(-n // window) for n in conv[1:4]), conv[4])
 
 
-def _pool_attributes(padding, window) -> dict:
-    return {"pd": np.int64(padding[0][0]), "ph": np.int64(padding[1][0]),
-            "pw": np.int64(padding[2][0]), "window": np.int64(window)}
+def _pool_attributes(padding, conv, window) -> dict:
+    pooling = lax.padtype_to_pads(conv[1:4], (window,) * 3, (window,) * 3, "SAME")
+    values = (*(low for low, _ in padding), *conv[1:4], window, *(low for low, _ in pooling))
+    return {name: np.int64(value) for name, value in
+            zip(("pd", "ph", "pw", "od", "oh", "ow", "window", "ld", "lh", "lw"), values,
+                strict=True)}
 
 
 def sparse_conv_relu_pool(x, kernel, bias, padding, window):
-    """max_pool(relu(conv(x, kernel) + bias), window) of a one-channel grid (stride 1, explicit
-    padding, NDHWC x DHWIO, float32) and each window's first maximum as a flat index into the
-    convolution's output, or -1 where the pooled value is 0 (ReLU passes no gradient)."""
+    """max_pool(relu(conv(x, kernel) + bias), window) of a one-channel grid (convolution stride
+    1 with explicit padding, NDHWC x DHWIO, float32; pooling SAME, stride `window`) and each
+    window's first maximum as a flat index into the convolution's output, or -1 where the pooled
+    value is 0 (ReLU passes no gradient)."""
     for name, array in (("x", x), ("kernel", kernel)):
         _check_array("sparse_conv_relu_pool", name, array)
     _require(bias.shape == (kernel.shape[4],) and bias.dtype == jnp.float32,
              "sparse_conv_relu_pool", "bias", f"float32 of shape ({kernel.shape[4]},)",
              f"{bias.dtype} of shape {bias.shape}")
-    shape = _check_conv_relu_pool("sparse_conv_relu_pool", x, kernel.shape, padding, window)
+    conv, shape = _check_conv_relu_pool("sparse_conv_relu_pool", x, kernel.shape, padding,
+                                        window)
     return jax.ffi.ffi_call("voxgrasp_sparse_conv_relu_pool",
                             (jax.ShapeDtypeStruct(shape, jnp.float32),
                              jax.ShapeDtypeStruct(shape, jnp.int32)))(
-        x, kernel, bias, **_pool_attributes(padding, window))
+        x, kernel, bias, **_pool_attributes(padding, conv, window))
 
 
 def sparse_conv_relu_pool_gradient(x, argmax, dy, kernel_shape, padding, window):
@@ -283,12 +288,12 @@ def sparse_conv_relu_pool_gradient(x, argmax, dy, kernel_shape, padding, window)
     _check_array("sparse_conv_relu_pool_gradient", "x", x)
     _check_array("sparse_conv_relu_pool_gradient", "dy", dy)
     _check_array("sparse_conv_relu_pool_gradient", "argmax", argmax, jnp.int32)
-    shape = _check_conv_relu_pool("sparse_conv_relu_pool_gradient", x, kernel_shape, padding,
-                                  window)
+    conv, shape = _check_conv_relu_pool("sparse_conv_relu_pool_gradient", x, kernel_shape,
+                                        padding, window)
     for name, array in (("dy", dy), ("argmax", argmax)):
         _require(array.shape == shape, "sparse_conv_relu_pool_gradient", f"{name}.shape", shape,
                  array.shape)
     return jax.ffi.ffi_call("voxgrasp_sparse_conv_relu_pool_gradient",
                             (jax.ShapeDtypeStruct(tuple(kernel_shape), jnp.float32),
                              jax.ShapeDtypeStruct((kernel_shape[4],), jnp.float32)))(
-        x, argmax, dy, **_pool_attributes(padding, window))
+        x, argmax, dy, **_pool_attributes(padding, conv, window))

@@ -205,7 +205,8 @@ def _conv_relu_pool_and_gradients(conv_relu_pool, size):
 @pytest.mark.parametrize(("shape", "kernel", "size"), [
     ((2, 12, 12, 12, 1), (5, 5, 5, 1, 10), 3),
     ((3, 8, 6, 10, 1), (3, 5, 3, 1, 4), 2),
-    ((2, 10, 10, 10, 1), (5, 5, 5, 1, 6), 3),   # windows that do not tile: the composed layers
+    ((2, 10, 10, 10, 1), (5, 5, 5, 1, 6), 3),   # the last windows clipped
+    ((2, 10, 9, 11, 1), (3, 3, 3, 1, 5), 4),    # SAME pooling's windows start before the grid
     ((2, 8, 8, 8, 3), (3, 3, 3, 3, 5), 2),      # more than one channel: the composed layers
 ])
 def test_fast_conv_relu_pool_equals_the_native_layers_with_their_gradients(shape, kernel, size):
@@ -223,9 +224,10 @@ def test_fast_conv_relu_pool_equals_the_native_layers_with_their_gradients(shape
         np.testing.assert_allclose(got, want, rtol=1e-5, atol=1e-5)
 
 
-def test_the_raw_grid_goes_through_conv_relu_pool_in_one_kernel_with_the_unfused_outputs():
+@pytest.mark.parametrize("side", [9, 10])  # windows that tile the grid, and clipped ones
+def test_the_raw_grid_goes_through_conv_relu_pool_in_one_kernel_with_the_unfused_outputs(side):
     rng = np.random.default_rng(4)
-    x = jnp.asarray(rng.random((4, 9, 9, 9, 1)) < 0.05, dtype=jnp.float32)
+    x = jnp.asarray(rng.random((4, side, side, side, 1)) < 0.05, dtype=jnp.float32)
     w = jnp.asarray(rng.normal(size=(5, 5, 5, 1, 10)), dtype=jnp.float32)
     b = jnp.asarray(rng.normal(size=10), dtype=jnp.float32)
     fused = implementation("fast").conv_relu_pool

@@ -93,9 +93,9 @@ def _registered():
         "sparse_conv_relu_pool: x.shape[4] must be 1, got 2", id="conv_relu_pool-channels"),
     pytest.param(
         lambda: cpu_kernels.sparse_conv_relu_pool(_zeros(1, 6, 6, 6, 1), _zeros(3, 3, 3, 1, 4),
-                                                  _zeros(4), SAME_3, 4),
-        "sparse_conv_relu_pool: window must be a size dividing the convolution's output "
-        "(6, 6, 6), got 4", id="conv_relu_pool-window-not-tiling"),
+                                                  _zeros(4), SAME_3, 0),
+        "sparse_conv_relu_pool: window must be a positive int, got 0",
+        id="conv_relu_pool-window"),
     pytest.param(
         lambda: cpu_kernels.sparse_conv_relu_pool(_zeros(1, 6, 6, 6, 1), _zeros(3, 3, 3, 1, 4),
                                                   _zeros(3), SAME_3, 2),
