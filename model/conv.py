@@ -3,11 +3,11 @@
 XLA's native 3D convolution is slow on the CPU. The folded form is exact: it stacks the depth taps
 of the input into channels, so each 3D convolution becomes one 2D convolution, for which XLA's CPU
 backend is several times faster. The fast form adds CPU kernels (model.cpu_kernels), faster still:
-for the sparse first layer, for the dense layers and their gradients; and its max pooling has a
-plain scatter for a gradient instead of XLA's select-and-scatter; the first layer with its ReLU
-and pooling is one kernel. Each convolution has
-`lax.conv_general_dilated`'s signature, so it plugs into `flax.nnx.Conv(conv_general_dilated=...)`;
-each pooling has `max_pool(x, size)`'s; `conv_relu_pool(x, kernel, bias, size)` is the three.
+the first layer (a sparse grid) with its ReLU and max pooling as one kernel, the dense layers and
+their gradients, and max pooling with a plain scatter for a gradient instead of XLA's
+select-and-scatter. Each convolution has `lax.conv_general_dilated`'s signature, so it plugs into
+`flax.nnx.Conv(conv_general_dilated=...)`; each pooling has `max_pool(x, size)`'s;
+`conv_relu_pool(x, kernel, bias, size)` is the three in a row.
 """
 
 import functools
