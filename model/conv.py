@@ -175,7 +175,7 @@ def composed_conv_relu_pool(conv: Callable, max_pool: Callable) -> Callable:
 
 
 _fast_composed = composed_conv_relu_pool(fast_conv_general_dilated, fast_max_pool)
-_exact_composed = composed_conv_relu_pool(folded_conv_general_dilated, xla_max_pool)
+_folded_composed = composed_conv_relu_pool(folded_conv_general_dilated, xla_max_pool)
 
 
 def fast_conv_relu_pool(x, kernel, bias, size: int):
@@ -204,7 +204,7 @@ def _fused_backward(size, padding, residuals, dy):
     dkernel, dbias = cpu_kernels.sparse_conv_relu_pool_gradient(x, argmax, dy, kernel.shape,
                                                                 padding, size)
     # The input's gradient, by XLA, is dead code (dropped) when x is data.
-    dx = jax.vjp(lambda v: _exact_composed(v, kernel, bias, size), x)[1](dy)[0]
+    dx = jax.vjp(lambda v: _folded_composed(v, kernel, bias, size), x)[1](dy)[0]
     return dx, dkernel, dbias
 
 
@@ -223,7 +223,7 @@ class Ops:
 IMPLEMENTATIONS: dict[str, Ops] = {
     "native": Ops(lax.conv_general_dilated, xla_max_pool,
                   composed_conv_relu_pool(lax.conv_general_dilated, xla_max_pool)),
-    "folded": Ops(folded_conv_general_dilated, xla_max_pool, _exact_composed),
+    "folded": Ops(folded_conv_general_dilated, xla_max_pool, _folded_composed),
     "fast": Ops(fast_conv_general_dilated, fast_max_pool, fast_conv_relu_pool),
 }
 
