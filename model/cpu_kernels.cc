@@ -28,9 +28,10 @@
 //
 // The first layer whole (SparseConvReluPoolForward, SparseConvReluPoolKernelGradient): a stride-1
 // convolution of a one-channel sparse grid, its bias, ReLU and max pooling over windows of P^3
-// with stride P (XLA's SAME pooling, windows clipped at the edges). The forward pass works through the convolution's output P depth slices
-// at a time in a per-thread buffer, and pools each slab as it is done, so the full-size output
-// (batch x 30^3 x 10 floats for the thesis net) never goes to memory. It records each window's
+// with stride P (XLA's SAME pooling, windows clipped at the edges). The forward pass works
+// through the convolution's output P depth slices at a time in a per-thread buffer, and pools
+// each slab as it is done, so the full-size output (batch x 30^3 x 10 floats for the thesis net)
+// never goes to memory. It records each window's
 // first largest (as MaxPoolForward does), or -1 where ReLU makes the window's gradient zero. The
 // backward pass takes the kernel's and the bias' gradients from those positions alone.
 #include <cstdint>
