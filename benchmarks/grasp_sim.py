@@ -216,7 +216,7 @@ def run_benchmark(config: DictConfig, trial: TrialSpec) -> tuple[list[dict], lis
     tabletop = build(SceneSpec, config.tabletop, "tabletop")
     if config.scenes < 1:
         raise InputError(f"scenes must be >= 1, got {config.scenes}")
-    classifier = load_classifier(config.checkpoint, config.rejector)
+    classifier = load_classifier(config.checkpoint, config.rejector, config.symmetric)
     rows, shown = [], []
     for number in range(config.scenes):
         scene = make_scene(np.random.default_rng([config.seed, number]), tabletop)

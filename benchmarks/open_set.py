@@ -66,7 +66,7 @@ def main(config: DictConfig) -> None:
         for name in ("size", "per_family"):
             if not isinstance(config[name], int) or config[name] < 2:
                 raise InputError(f"{name} must be an integer >= 2, got {config[name]!r}")
-        classifier = Classifier(config.checkpoint, rejector=None)
+        classifier = Classifier(config.checkpoint, rejector=None, symmetric=config.symmetric)
         scores = (OmegaConf.to_object(config.scores) if config.scores is not None
                   else default_scores(classifier))
         real = real_other_grids(classifier, config.real) if config.real else None

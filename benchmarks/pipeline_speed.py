@@ -1,7 +1,9 @@
 """Seconds per scene for the whole pipeline chain (read, downsample, segment, classify, fit,
 grasp), on the real Kinect scenes beside the project (../shared/real/mosd/learn).
 
-    python -m benchmarks.pipeline_speed [--scenes 10] [--real ../shared/real]
+    python -m benchmarks.pipeline_speed [--scenes 10] [--real ../shared/real] [--plain]
+
+`--plain`: the classifier read once per grid, not averaged over its eight symmetries.
 
 The last line is `scenes=N points_median=P seconds_median=S seconds_max=M`.
 """
@@ -23,11 +25,12 @@ def main() -> None:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--scenes", type=int, default=10)
     parser.add_argument("--real", type=Path, default=REAL)
+    parser.add_argument("--plain", action="store_true")
     args = parser.parse_args()
     files = sorted((args.real / "mosd" / "learn").glob("*.pcd"))[:args.scenes]
     if not files:
         raise SystemExit(f"error: no scenes in {args.real}/mosd/learn")
-    classifier = Classifier("default")
+    classifier = Classifier("default", symmetric=not args.plain)
     process_scene(read_cloud(files[0]), classifier)  # compiles the classifier
     seconds, points = [], []
     for path in files:

@@ -63,7 +63,7 @@ def main(config: DictConfig) -> None:
     run = Path(HydraConfig.get().runtime.output_dir)
     started = time.perf_counter()
     try:
-        classifier = load_classifier(config.checkpoint)
+        classifier = load_classifier(config.checkpoint, symmetric=config.symmetric)
         results = score(classifier, config.size, config.seed, config.families)
     except InputError as error:
         sys.exit(f"error: {error}")

@@ -9,6 +9,7 @@ defaults:
 checkpoint: default   # the shipped model, a training run's folder, or geometric
 rejector: beside      # open-set rejector (model.openset): beside = the checkpoint folder's
                       # rejector.json if it has one; null: none; or a rejector.json path
+symmetric: true       # average the net over its 8 symmetries about up (model.symmetry)
 test: null            # synthetic split(s): DIR/test.npz, or a list
 real: null            # manifest(s) in ../shared/real/README.md's format, or a list
 sweep: null           # a training sweep's folder (multirun/train/...): compare its runs
@@ -18,6 +19,7 @@ study:                # with sweep=: what each finished run is measured on besid
   open_set_size: 0    # shapes for benchmarks.open_set's AUROC over the negative families (0: not)
   open_set_per_family: 30
   open_set_score: mahalanobis
+  symmetric: false   # the runs measured as trained (true: over their 8 symmetries)
   baselines: []       # classifiers the sweep does not train, rows beside its runs: geometric,
                       # default (the shipped checkpoint) or a run folder: [geometric, default]
 synthetic:            # what is generated when neither test nor real is given

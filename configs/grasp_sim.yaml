@@ -8,6 +8,7 @@ defaults:
 
 checkpoint: default
 rejector: beside
+symmetric: true      # average the net over its 8 symmetries about up (model.symmetry)
 scenes: 30            # generated scenes (shapes.scenes)
 seed: 0               # scene k is drawn from the stream [seed, k]; tune on another seed
 pictures: 8           # of the pipeline's trials, in strip.png

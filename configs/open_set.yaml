@@ -5,6 +5,7 @@ defaults:
   - _self_
 
 checkpoint: default   # the shipped model, or a training run's folder
+symmetric: true       # average the net over its 8 symmetries about up (model.symmetry)
 scores: null          # null: every score the model has (not_other needs a model trained with other)
 target: 0.05          # false rejection of the four classes the thresholds are set at
 size: 400             # shapes of the recipe's validation and test splits (the four classes')

@@ -9,6 +9,7 @@ input: null
 checkpoint: default
 rejector: beside      # open-set rejector (model.openset): beside = the checkpoint folder's
                       # rejector.json if it has one; null: none; or a rejector.json path
+symmetric: true      # average the net over its 8 symmetries about up (model.symmetry)
 merge: false          # a list of files is several views of one scene
 
 hydra:

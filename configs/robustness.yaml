@@ -5,6 +5,7 @@ defaults:
   - _self_
 
 checkpoint: default   # the shipped model, a training run's folder, or geometric
+symmetric: true       # average the net over its 8 symmetries about up (model.symmetry)
 size: 300             # shapes of the recipe's test split
 seed: 0               # the corruptions' random streams
 families: null        # null: all of shapes.corruptions.FAMILIES; or a list: [rim, noise]

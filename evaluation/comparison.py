@@ -213,6 +213,7 @@ class StudySpec:
     open_set_size: int = 0     # validation and test shapes for the open-set AUROC
     open_set_per_family: int = 30
     open_set_score: str = "mahalanobis"
+    symmetric: bool = False    # the runs' nets averaged over their symmetries (model.symmetry)
     # Classifiers the sweep does not train, rows beside its runs: geometric, default (the
     # shipped checkpoint) or a run folder.
     baselines: tuple = ()
@@ -225,6 +226,8 @@ class StudySpec:
         if self.open_set_score not in SCORES:
             raise InputError(f"open_set_score={self.open_set_score!r} is not a score (known: "
                              f"{', '.join(SCORES)})")
+        if not isinstance(self.symmetric, bool):
+            raise InputError(f"symmetric={self.symmetric!r} must be true or false")
         if self.corruption_families is not None:
             robustness.chosen_families(self.corruption_families, "corruption_families")
         for name in self.baselines:
@@ -251,8 +254,11 @@ class Measurer:
 
     def run(self, name: str, folder: Path) -> dict:
         """The measures of a finished run's best checkpoint."""
-        return self._kept(name, (folder / "metrics.json").read_text(),
-                          lambda: self.measure(Classifier(folder, rejector=None), folder))
+        def measures():
+            return self.measure(Classifier(folder, rejector=None, symmetric=self.study.symmetric),
+                                folder)
+
+        return self._kept(name, (folder / "metrics.json").read_text(), measures)
 
     def baseline(self, name: str, recipe_run: Path, keys: list[str]) -> dict:
         """A row for the baseline `name` on the recipe of a finished run: accuracy and per-class
@@ -260,7 +266,7 @@ class Measurer:
         (for geometric no open-set AUROC: a rejector scores a network's logits and features)."""
         from pipeline.classify import load_classifier
 
-        classifier = load_classifier(name, rejector=None)
+        classifier = load_classifier(name, rejector=None, symmetric=self.study.symmetric)
         if tuple(classifier.record["classes"]) != CLASSES:
             raise InputError(f"study.baselines: {name} tells {classifier.record['classes']}, "
                              f"not the four classes")

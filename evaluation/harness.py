@@ -281,7 +281,7 @@ def synthetic_scenes(count: int, seed: int, spec: PipelineSpec) -> list[Labelled
 def evaluate(config, run: Path) -> dict:
     """What `configs/evaluate.yaml` asks for: the metrics, the report written into `run`."""
     spec = PipelineSpec.from_config(config)
-    classifier = load_classifier(config.checkpoint, config.rejector)
+    classifier = load_classifier(config.checkpoint, config.rejector, config.symmetric)
     metrics = {"checkpoint": str(config.checkpoint), "versions": versions(),
                "seed": config.synthetic.seed}
     if config.calibrate:

@@ -49,7 +49,7 @@ def measure(classifier: Classifier, checkpoint, scores, target: float, size: int
     held_out = set(families) - trained_families(classifier.record)
     results = {}
     for name in scores:
-        rejector = fit_for_checkpoint(checkpoint, name, target, size)
+        rejector = fit_for_checkpoint(checkpoint, name, target, size, classifier.symmetric)
         in_scores = rejector.scores(*classifier.activations(known))
         row = {"threshold": rejector.threshold,
                "false_rejection": float(np.mean(~rejector.passes(in_scores))), "families": {}}

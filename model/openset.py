@@ -14,10 +14,12 @@ temperature is calibrated. A `Rejector` accepts a grid whose score reaches its t
 quantile of in-distribution scores that rejects the target fraction of them. Saved as
 `rejector.json` beside a checkpoint, `model.inference.Classifier` loads it;
 
-    python -m model.openset checkpoint=RUN score=mahalanobis target=0.05 [size=400] [out=DIR]
+    python -m model.openset checkpoint=RUN score=mahalanobis target=0.05 [size=400]
+        [symmetric=true] [out=DIR]
 
 fits one on the checkpoint's recipe: the Gaussians on its training split, the threshold on its
-validation split (`size` shapes each).
+validation split (`size` shapes each), on the logits and features of the classifier read as
+`symmetric` says (the rejector records it; a classifier read the other way refuses it).
 """
 
 import json
@@ -170,12 +172,14 @@ def rejection_at(in_scores, out_scores, false_rejection: float = 0.05) -> float:
 @dataclass(frozen=True)
 class Rejector:
     """Accepts a grid whose `score` (one of SCORES) is at least `threshold`; `mahalanobis` scores
-    with its `gaussians`."""
+    with its `gaussians`. `symmetric`: whether it was fitted on logits and features averaged over
+    model.symmetry's symmetries (a classifier must read them the same way)."""
 
     score: str
     threshold: float
     target_false_rejection: float
     gaussians: Gaussians | None = None
+    symmetric: bool = False
 
     def __post_init__(self):
         if (check_score(self.score) == "mahalanobis") != (self.gaussians is not None):
@@ -184,11 +188,11 @@ class Rejector:
 
     @classmethod
     def fit(cls, score: str, in_scores, target_false_rejection: float = 0.05,
-            gaussians: Gaussians | None = None) -> "Rejector":
+            gaussians: Gaussians | None = None, symmetric: bool = False) -> "Rejector":
         """The rejector of `score` that rejects the fraction `target_false_rejection` of these
         in-distribution scores (held out from what the Gaussians were fitted on)."""
         return cls(score, threshold_at(in_scores, target_false_rejection),
-                   target_false_rejection, gaussians)
+                   target_false_rejection, gaussians, symmetric)
 
     def scores(self, logits, features) -> np.ndarray:
         """The score of each grid from its logits and its penultimate features."""
@@ -204,7 +208,8 @@ class Rejector:
 
     def to_record(self) -> dict:
         record = {"score": self.score, "threshold": self.threshold,
-                  "target_false_rejection": self.target_false_rejection}
+                  "target_false_rejection": self.target_false_rejection,
+                  "symmetric": self.symmetric}
         if self.gaussians is not None:
             record["gaussians"] = {"means": self.gaussians.means.tolist(),
                                    "precision": self.gaussians.precision.tolist()}
@@ -218,7 +223,8 @@ class Rejector:
                        float(record["target_false_rejection"]),
                        None if gaussians is None else Gaussians(np.array(gaussians["means"], float),
                                                                 np.array(gaussians["precision"],
-                                                                         float)))
+                                                                         float)),
+                       bool(record.get("symmetric", False)))
         except (KeyError, TypeError, ValueError, AttributeError) as error:
             raise InputError(f"not a rejector record: {type(error).__name__} {error}") from None
 
@@ -243,16 +249,18 @@ class Rejector:
             raise InputError(f"{path}: {error}") from None
 
 
-def fit_for_checkpoint(checkpoint, score: str, target: float = 0.05, size: int = 400) -> Rejector:
-    """A rejector for a checkpoint, fitted on `size` shapes of its recipe: the threshold on the
-    validation split, the Gaussians (mahalanobis) on the training split, so that the threshold is
-    set on features they were not fitted on. Shapes of the negative class are left out."""
+def fit_for_checkpoint(checkpoint, score: str, target: float = 0.05, size: int = 400,
+                       symmetric: bool = True) -> Rejector:
+    """A rejector for a checkpoint read `symmetric` or not (model.inference.Classifier), fitted on
+    `size` shapes of its recipe: the threshold on the validation split, the Gaussians
+    (mahalanobis) on the training split, so that the threshold is set on features they were not
+    fitted on. Shapes of the negative class are left out."""
     from model.inference import Classifier
     from shapes.dataset import DatasetSpec, generate
 
     check_score(score)
     _fraction("target", target)
-    classifier = Classifier(checkpoint, rejector=None)
+    classifier = Classifier(checkpoint, rejector=None, symmetric=symmetric)
     splits = {"val": size} | ({"train": size} if score == "mahalanobis" else {})
     data = generate(DatasetSpec.from_config(classifier.record["dataset"] | {"splits": splits}))
 
@@ -267,7 +275,8 @@ def fit_for_checkpoint(checkpoint, score: str, target: float = 0.05, size: int =
         _, features, labels = known("train")
         gaussians = Gaussians.fit(features, labels)
     logits, features, _ = known("val")
-    return Rejector.fit(score, score_of(score, logits, features, gaussians), target, gaussians)
+    return Rejector.fit(score, score_of(score, logits, features, gaussians), target, gaussians,
+                        classifier.symmetric)
 
 
 def main(argv=None) -> None:
@@ -279,10 +288,10 @@ def main(argv=None) -> None:
     parser = argparse.ArgumentParser(
         description="Fit an open-set rejector for a checkpoint (model.openset's docstring).",
         usage="python -m model.openset checkpoint=RUN score=mahalanobis target=0.05 "
-              "[size=400] [out=DIR]")
+              "[size=400] [symmetric=true] [out=DIR]")
     parser.add_argument("settings", nargs="*", metavar="KEY=VALUE")
     settings = {"checkpoint": "default", "score": "mahalanobis", "target": "0.05", "size": "400",
-                "out": None}
+                "symmetric": "true", "out": None}
     try:
         for item in parser.parse_args(argv).settings:
             key, sep, value = item.partition("=")
@@ -296,7 +305,10 @@ def main(argv=None) -> None:
             raise InputError(f"target must be a number and size an integer ({error})") from None
         if size < 2:
             raise InputError(f"size must be an integer >= 2, got {size}")
-        rejector = fit_for_checkpoint(settings["checkpoint"], settings["score"], target, size)
+        if settings["symmetric"] not in ("true", "false"):
+            raise InputError(f"symmetric must be true or false, got {settings['symmetric']!r}")
+        rejector = fit_for_checkpoint(settings["checkpoint"], settings["score"], target, size,
+                                      settings["symmetric"] == "true")
         out = Path(settings["out"]) if settings["out"] else resolve(settings["checkpoint"])
         out.mkdir(parents=True, exist_ok=True)
         path = rejector.save(out)

@@ -23,7 +23,7 @@ import yaml
 from flax import nnx
 from jax.sharding import NamedSharding, PartitionSpec
 
-from model import build_model, point_count
+from model import build_model, point_count, symmetry
 from model import checkpoint as ckpt
 from model.figures import confusion_figure
 from model.inference import predict, versions
@@ -158,28 +158,14 @@ def check_settings(section: str, config: Mapping, known: tuple, bounds: Mapping,
 
 
 def augment(inputs: np.ndarray, rng: np.random.Generator, flip: bool, rotate: bool) -> np.ndarray:
-    """Label-keeping symmetries of a batch of grids (N x s x s x s) or point sets (N x n x 3):
-    mirror images and quarter turns about "up" (z)."""
-    points = inputs.ndim == 3
+    """A random one of model.symmetry's label-keeping symmetries for each of a batch of grids or
+    point sets: quarter turns about "up" (z), mirror images, or both."""
     out = inputs
     if rotate:
-        turns = rng.integers(0, 4, len(inputs))
-        out = (_turn_points(out, turns) if points else
-               np.stack([np.rot90(v, k, axes=(0, 1)) for v, k in zip(out, turns, strict=True)]))
+        out = symmetry.turn(out, rng.integers(0, symmetry.TURNS, len(inputs)))
     if flip:
-        mirrored = rng.random(len(inputs)) < 0.5
-        out = (np.where(mirrored[:, None, None], out * np.array([-1, 1, 1], out.dtype), out)
-               if points else np.where(mirrored[:, None, None, None], out[:, ::-1], out))
+        out = symmetry.mirror(out, rng.random(len(inputs)) < 0.5)
     return np.ascontiguousarray(out)
-
-
-def _turn_points(points: np.ndarray, turns: np.ndarray) -> np.ndarray:
-    """Each point set turned by its number of quarter turns about z, as np.rot90 turns a grid's
-    x-y planes."""
-    cos, sin = np.array([1, 0, -1, 0])[turns], np.array([0, 1, 0, -1])[turns]
-    x, y = points[..., 0], points[..., 1]
-    return np.stack([cos[:, None] * x - sin[:, None] * y, sin[:, None] * x + cos[:, None] * y,
-                     points[..., 2]], axis=-1).astype(points.dtype)
 
 
 def loss_fn(model, voxels, labels):

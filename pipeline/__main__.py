@@ -94,7 +94,7 @@ def main(config: DictConfig) -> None:
             else config.input, config.merge)]
         if not work:
             raise InputError(f"no point cloud files in {config.input}")
-        classifier = load_classifier(config.checkpoint, config.rejector)
+        classifier = load_classifier(config.checkpoint, config.rejector, config.symmetric)
     except InputError as error:
         sys.exit(f"error: {error}")
     failed = 0

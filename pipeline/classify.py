@@ -29,12 +29,14 @@ from shapes.kinds import OPEN_SET_CLASSES, OTHER
 UNKNOWN = "unknown"
 
 
-def load_classifier(checkpoint="default", rejector=BESIDE) -> Classifier | GeometricClassifier:
+def load_classifier(checkpoint="default", rejector=BESIDE,
+                    symmetric: bool = True) -> Classifier | GeometricClassifier:
     """The geometric baseline for `checkpoint=geometric`, else the trained network of the
-    checkpoint (`default`, a run folder or a checkpoint path) with its `rejector`."""
+    checkpoint (`default`, a run folder or a checkpoint path) with its `rejector`, `symmetric` or
+    not (model.inference.Classifier)."""
     if str(checkpoint) == GEOMETRIC:
         return GeometricClassifier(rejector)
-    return Classifier(checkpoint, rejector=rejector)
+    return Classifier(checkpoint, rejector=rejector, symmetric=symmetric)
 
 
 @dataclass(frozen=True)

@@ -123,7 +123,7 @@ def test_objects_the_rejector_refuses_are_predicted_unknown(tmp_path):
                         f"{REAL}/objects/suturo_teabox.pcd,all,cube,single view\n"
                         f"{REAL}/mosd/learn/learn33.pcd,40-49,other,bowl\n")
     # No probability reaches 1.5: every cloud, whole or in parts, is refused.
-    refuse_all = Rejector("max_softmax", 1.5, 0.05).save(tmp_path)
+    refuse_all = Rejector("max_softmax", 1.5, 0.05, symmetric=True).save(tmp_path)
     result, run = _evaluate(tmp_path, f"real={manifest}", f"rejector={refuse_all}",
                             "calibrate=false")
     assert result.returncode == 0, result.stderr

@@ -124,6 +124,7 @@ def test_a_rejector_fitted_for_a_checkpoint_is_loaded_beside_it(checkpoint_copy,
     assert done.returncode == 0, done.stderr
     saved = Rejector.load(checkpoint_copy / REJECTOR_FILE)
     assert saved.score == "mahalanobis" and saved.gaussians.means.shape == (4, 180)
+    assert saved.symmetric  # fitted as the classifier reads it by default
 
     speckle = (np.random.default_rng(0).random((3, 30, 30, 30)) < 0.05).astype(np.uint8)
     judged = Classifier(checkpoint_copy).assess(speckle)
@@ -132,7 +133,8 @@ def test_a_rejector_fitted_for_a_checkpoint_is_loaded_beside_it(checkpoint_copy,
     assert np.array_equal(judged.accepted, judged.scores >= saved.threshold)
     assert plain.assess(speckle).accepted.all() and np.isnan(plain.assess(speckle).scores).all()
 
-    narrow = Rejector("mahalanobis", 0.0, 0.05, Gaussians(np.zeros((4, 3)), np.eye(3)))
+    narrow = Rejector("mahalanobis", 0.0, 0.05, Gaussians(np.zeros((4, 3)), np.eye(3)),
+                      symmetric=True)
     with pytest.raises(InputError, match="Gaussians have 3 features, the model 180"):
         Classifier(checkpoint_copy, rejector=narrow)
     failed = run_module("model.openset", f"checkpoint={checkpoint_copy}", "score=entropy",
