@@ -317,6 +317,9 @@ class Measurer:
         """compute(), or what it gave before from the same `source` (what the measures are of:
         a run's metrics, a baseline's recipe) and settings."""
         settings = asdict(self.study) | {"baselines": None}  # which rows, not how measured
+        if self.study.corruption_size:  # the suite's families as they are now, not as named
+            settings["corruption_families"] = [family.name for family in robustness.chosen_families(
+                self.study.corruption_families)]
         key = hashlib.sha256(json.dumps([source, settings,
                                          [str(o.cloud) for o in self.objects]]).encode()
                              ).hexdigest()

@@ -40,6 +40,7 @@ PATCH_MULTIPLES = (1.2, 1.4, 1.6, 1.8, 2.0)  # patch radius over the object's ho
 NEIGHBOUR_GAP = (0.0, 0.02)  # metres between the object and the neighbour, drawn uniformly
 NEIGHBOUR_ID = 2  # `scan` gives mesh i the id i + 1: the object 1, the neighbour 2
 REMNANT_WIDTH = 0.03  # metres of the tilted plane kept around the object
+BAND_CENTRE = (0.3, 0.7)  # where a band occluder crosses the view: a quantile of the points
 
 # Corrupted points and which of them are not the object's (floor, remnant, neighbour).
 Cloud = tuple[np.ndarray, np.ndarray]
@@ -209,6 +210,20 @@ def occlusion(sample, fraction, rng, spec):
     return _subset(sample, np.sort(order[:len(order) - round(fraction * len(order))]))
 
 
+def band_occlusion(sample, fraction, rng, spec):
+    """`fraction` of the points cut out by a straight band across the camera's image through the
+    object, as a narrow foreground object (a bottle, a pole) in front of it hides the middle of
+    the view and leaves it seen on both sides. The band is centred on a quantile in BAND_CENTRE of
+    the points along a random direction, so up to half the points cut it never reaches an edge."""
+    angle = rng.uniform(0, math.pi)
+    centre = rng.uniform(*BAND_CENTRE)
+    across = _image(sample.points.astype(np.float64), sample) @ [math.cos(angle), math.sin(angle)]
+    order = np.argsort(across, kind="stable")
+    cut = round(fraction * len(order))
+    start = min(max(round(centre * len(order) - cut / 2), 0), len(order) - cut)
+    return _subset(sample, np.sort(np.r_[order[:start], order[start + cut:]]))
+
+
 def neighbour_fragment(sample, fraction, rng, spec):
     """The part of a random neighbouring primitive nearest the object, as many points as
     `fraction` of the object's: the neighbour stands beside the object (to the camera's left or
@@ -278,6 +293,7 @@ FAMILIES = {family.name: family for family in (
     Family("noise", "x scanner noise", (1.6, 2.2, 2.8, 3.4, 4.0), noise),
     Family("dropout", "fraction dropped", (0.12, 0.24, 0.36, 0.48, 0.6), dropout),
     Family("occlusion", "fraction cut", (0.1, 0.2, 0.3, 0.4, 0.5), occlusion),
+    Family("band_occlusion", "fraction cut", (0.1, 0.2, 0.3, 0.4, 0.5), band_occlusion),
     Family("neighbour_fragment", "points / object's", (0.1, 0.2, 0.3, 0.4, 0.5),
            neighbour_fragment),
     Family("up_error", "tilt (deg)", (4.0, 8.0, 12.0, 16.0, 20.0), up_error),

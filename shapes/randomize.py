@@ -27,7 +27,7 @@ from shapes.scanner import NOISE_MODELS
 from shapes.voxelize import voxelize
 
 ORDER = ("rim", "floor_patch", "tilted_remnant", "neighbour_fragment",
-         "occlusion", "dropout", "density", "noise", "up_error")
+         "occlusion", "band_occlusion", "dropout", "density", "noise", "up_error")
 TAG = zlib.crc32(b"randomize")
 
 

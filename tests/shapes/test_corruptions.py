@@ -101,7 +101,8 @@ def test_noise_moves_points_along_their_camera_rays_only(box):
 
 
 def _image(points):
-    forward = points.mean(axis=0) - CAMERA
+    """The points in the image of the camera, which looks at the box's centre."""
+    forward = np.array([0, 0, SIDE / 2]) - CAMERA
     forward /= np.linalg.norm(forward)
     right = np.cross(forward, [0, 0, 1])
     right /= np.linalg.norm(right)
@@ -120,6 +121,36 @@ def test_occlusion_cuts_a_contiguous_part_of_the_image(box, severity):
     angles = np.linspace(0, 2 * math.pi, 3600, endpoint=False)
     across = image @ np.stack([np.cos(angles), np.sin(angles)])
     assert (across[cut].min(axis=0) > across[~cut].max(axis=0)).any()
+
+
+def _cut(sample, kept):
+    return cKDTree(kept).query(sample.points)[0] > 1e-9
+
+
+@pytest.mark.parametrize("severity", [1, 5])
+def test_band_occlusion_cuts_a_band_through_the_view_and_leaves_both_sides(box, severity):
+    fraction = FAMILIES["band_occlusion"].levels[severity - 1]
+    kept = _corrupt(box, "band_occlusion", severity)
+    assert len(box.points) - len(kept) == round(fraction * len(box.points))
+    cut = _cut(box, kept)
+    # Along some direction of the image the cut points fill an interval with no kept point in it,
+    # and kept points lie on both sides of it.
+    angles = np.linspace(0, math.pi, 1800, endpoint=False)
+    across = _image(box.points.astype(np.float64)) @ np.stack([np.cos(angles), np.sin(angles)])
+    low, high = across[cut].min(axis=0), across[cut].max(axis=0)
+    inside = (across[~cut] >= low) & (across[~cut] <= high)
+    band = ~inside.any(axis=0)
+    assert band.any()
+    assert ((across[~cut] < low).any(axis=0) & (across[~cut] > high).any(axis=0))[band].any()
+    # the edge occlusion of the same fraction leaves one side only
+    edge = _cut(box, _corrupt(box, "occlusion", severity))
+    assert not np.array_equal(edge, cut)
+
+
+def test_a_wider_band_cuts_what_a_narrower_one_cut(box):
+    narrow = _cut(box, _corrupt(box, "band_occlusion", 1))
+    wide = _cut(box, _corrupt(box, "band_occlusion", 5))
+    assert narrow.sum() < wide.sum() and not (narrow & ~wide).any()
 
 
 @pytest.mark.parametrize("severity", [1, 5])
