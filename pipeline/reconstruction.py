@@ -16,6 +16,8 @@ from shapes.kinds.base import inertia_frame
 from shapes.primitives import Primitive
 from shapes.voxelize import check_points
 
+MAX_GROWTH = 5.0  # a refined size over the first guess's largest extent, at most
+
 
 @dataclass(frozen=True)
 class Fit:
@@ -46,7 +48,9 @@ def fit_primitive(kind: str, points: np.ndarray, refine: bool = True,
 
 
 def _refine(primitive: Primitive, points: np.ndarray, max_nfev: int) -> Primitive:
-    """Least squares on the surface distance over pose and size (robust to a few outliers)."""
+    """Least squares on the surface distance over pose and size (robust to a few outliers), each
+    size at most MAX_GROWTH times the first guess's largest: the points of a part bound what they
+    can tell, and a cone fitted to a can's side would otherwise move its apex kilometres away."""
     from scipy.optimize import least_squares
     from scipy.spatial.transform import Rotation
 
@@ -60,6 +64,8 @@ def _refine(primitive: Primitive, points: np.ndarray, max_nfev: int) -> Primitiv
 
     sizes = shape.free_sizes(primitive.dims)
     start = np.r_[np.zeros(6), np.log(np.maximum(sizes, 1e-9) / scale)]
+    upper = np.r_[np.full(6, np.inf), np.full(len(sizes), np.log(MAX_GROWTH))]
     result = least_squares(lambda p: unpack(p).surface_distance(points) / scale, start,
-                           loss="soft_l1", f_scale=0.01, max_nfev=max_nfev)
+                           bounds=(-np.inf, upper), loss="soft_l1", f_scale=0.01,
+                           max_nfev=max_nfev)
     return unpack(result.x)

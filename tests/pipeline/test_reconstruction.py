@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from pipeline.reconstruction import fit_primitive
+from pipeline.reconstruction import MAX_GROWTH, fit_primitive
 from shapes import CLASSES
 from shapes.dataset import DatasetSpec, RimSpec, render_shape
 from shapes.kinds import get_kind
@@ -81,3 +81,16 @@ def test_a_single_view_fit_ends_where_the_box_s_points_do():
         reach = 0.005 * fit.dims.max()
         assert np.all(local.max(axis=0) >= fit.dims / 2 - reach)
         assert np.all(local.min(axis=0) <= -fit.dims / 2 + reach)
+
+
+def test_a_cone_fitted_to_a_can_s_side_keeps_its_apex_near_the_points():
+    # The seen half of a can's side: a cone whose apex runs off to infinity fits it ever better.
+    rng = np.random.default_rng(0)
+    angle, height = rng.uniform(0, np.pi, 2000), rng.uniform(0, 0.1, 2000)
+    side = np.c_[0.04 * np.cos(angle), 0.04 * np.sin(angle), height]
+    cone = fit_primitive("cone", side).primitive
+    extent = float(np.ptp(side, axis=0).max())
+    assert cone.dims.max() <= 2 * MAX_GROWTH * extent  # unbounded, 25 km
+    assert np.sqrt(np.mean(cone.surface_distance(side) ** 2)) < 0.002
+    assert fit_primitive("cylinder", side).primitive.dims == pytest.approx([0.08, 0.08, 0.1],
+                                                                           abs=1e-3)
