@@ -1,15 +1,20 @@
 # @package _global_
 # The pretrained checkpoint shipped as `checkpoint=default` (model/pretrained/default):
 #   python train.py experiment=pretrained
-# The thesis net on the thesis dataset's recipe with eight times the training shapes (24000,
-# generated once: about 45 s), 8 epochs, a warm-up and cosine schedule: about 15 minutes on
-# 2 cores, 97.7 % test accuracy.
+# The thesis net on the thesis dataset's recipe (8:8:4:6) with the robustness benchmark's effects
+# drawn into its training and validation shapes (configs/randomize/robust.yaml; the test split
+# stays clean), 24000/2000/1000 shapes, 20 epochs with a warm-up and cosine schedule: 67 minutes
+# on 2 cores (124 samples/s, the machine shared), 97.4 % on its clean test split.
+defaults:
+  - override /randomize: robust
 seed: 0
 splits:
   train: 24000
+  val: 2000
+  test: 1000
 optim:
   schedule: warmup_cosine
   warmup_epochs: 1
 train:
-  epochs: 8
+  epochs: 20
   export: model/pretrained/default

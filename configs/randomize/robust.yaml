@@ -6,7 +6,6 @@ families:
   tilted_remnant: {probability: 0.3, severity: [1.0, 5.0]}
   neighbour_fragment: {probability: 0.4, severity: [1.0, 5.0]}
   occlusion: {probability: 0.4, severity: [1.0, 5.0]}
-  band_occlusion: {probability: 0.2, severity: [1.0, 5.0]}
   dropout: {probability: 0.3, severity: [1.0, 5.0]}
   density: {probability: 0.3, severity: [1.0, 5.0]}
   noise: {probability: 0.4, severity: [1.0, 5.0]}

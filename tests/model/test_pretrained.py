@@ -35,7 +35,7 @@ def test_the_default_checkpoint_scores_its_recorded_test_accuracy(shipped):
     assert record["classes"] == list(CLASSES) and record["model"]["name"] == "thesis"
 
 
-def test_the_default_checkpoint_gives_the_logits_it_gave_before_features_were_split_off(shipped):
+def test_the_default_checkpoint_gives_the_logits_it_was_shipped_with(shipped):
     model, _, _ = shipped
     centred = np.indices((30, 30, 30)) - 14.5
     ball = ((centred**2).sum(axis=0) < 100).astype(np.uint8)
@@ -43,10 +43,11 @@ def test_the_default_checkpoint_gives_the_logits_it_gave_before_features_were_sp
     box[5:25, 8:22, 3:12] = 1
     box[6:24, 9:21, 4:11] = 0  # a hollow box
     speckle = (np.random.default_rng(0).random((30, 30, 30)) < 0.05).astype(np.uint8)
-    # The logits of these grids before `features` existed (model.nets' first refactor).
-    before = [[-7.6944976, 14.169297, 0.95252776, -8.722545],
-              [3.6069412, 8.564517, -10.886187, -4.999456],
-              [-1.4232, 2.103373, 0.31157959, -1.360728]]
+    # The logits of these grids when the checkpoint was shipped (robust recipe, December 2026): a
+    # change of the net's code or of the checkpoint's loading shows here first.
+    before = [[-86.48934, 8.578864, 12.598703, 63.64155],
+              [12.929439, 6.193901, -6.487904, -13.663105],
+              [-2.5286121, 0.6367577, -1.5397305, 1.0418215]]
     voxels = np.stack([ball, box, speckle])
     assert np.allclose(model(voxels), before, rtol=1e-5, atol=1e-5)
     assert np.array_equal(model(voxels), model.logits(model.features(voxels)))
