@@ -6,9 +6,10 @@ with and, where one is given or saved beside the checkpoint, its open-set reject
 (model.openset). A model that reads point sets (the checkpoint record's `input`) gets them made
 from the clouds with the same settings, and from an occupancy grid out of its occupied voxels'
 centres. A `symmetric` classifier (the default) averages the net's logits and features over the
-eight symmetries training draws from (model.symmetry): on the shipped checkpoint that took the
-real objects of ../shared/real from 0.939 to 0.956 and their calibration error from 0.061 to
-0.044, for eight times the inference. Nothing here depends on training code.
+eight symmetries training draws from (model.symmetry): on the checkpoint shipped before
+December 2026 that took the real objects of ../shared/real from 0.939 to 0.956 and their
+calibration error from 0.061 to 0.044, for eight times the inference. Nothing here depends on
+training code.
 """
 
 from pathlib import Path
