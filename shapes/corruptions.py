@@ -201,12 +201,17 @@ def dropout(sample, fraction, rng, spec):
     return _subset(sample, np.sort(order[round(fraction * len(order)):]))
 
 
+def _ordered_across(sample: Sample, angle: float) -> np.ndarray:
+    """The indices of the sample's points in order along the direction `angle` of the camera's
+    image."""
+    across = _image(sample.points.astype(np.float64), sample) @ [math.cos(angle), math.sin(angle)]
+    return np.argsort(across, kind="stable")
+
+
 def occlusion(sample, fraction, rng, spec):
     """`fraction` of the points cut off by a straight edge in a random direction across the
     camera's image, as a foreground object's silhouette would hide them."""
-    angle = rng.uniform(0, 2 * math.pi)
-    across = _image(sample.points.astype(np.float64), sample) @ [math.cos(angle), math.sin(angle)]
-    order = np.argsort(across, kind="stable")
+    order = _ordered_across(sample, rng.uniform(0, 2 * math.pi))
     return _subset(sample, np.sort(order[:len(order) - round(fraction * len(order))]))
 
 
@@ -215,10 +220,8 @@ def band_occlusion(sample, fraction, rng, spec):
     object, as a narrow foreground object (a bottle, a pole) in front of it hides the middle of
     the view and leaves it seen on both sides. The band is centred on a quantile in BAND_CENTRE of
     the points along a random direction, so up to half the points cut it never reaches an edge."""
-    angle = rng.uniform(0, math.pi)
+    order = _ordered_across(sample, rng.uniform(0, math.pi))
     centre = rng.uniform(*BAND_CENTRE)
-    across = _image(sample.points.astype(np.float64), sample) @ [math.cos(angle), math.sin(angle)]
-    order = np.argsort(across, kind="stable")
     cut = round(fraction * len(order))
     start = min(max(round(centre * len(order) - cut / 2), 0), len(order) - cut)
     return _subset(sample, np.sort(np.r_[order[:start], order[start + cut:]]))
