@@ -99,7 +99,7 @@ class DatasetSpec:
         if unknown:
             raise InputError(f"unknown split {sorted(unknown)[0]!r} in randomize.splits "
                              f"(known: {', '.join(SPLITS)})")
-        if self.randomize.moves_points and self.views != (1, 1):
+        if self.randomize.any_family and self.views != (1, 1):
             raise InputError(f"randomize needs one-view shapes; the recipe has views {[low, high]}")
 
     @classmethod

@@ -1,13 +1,13 @@
 """Training-time randomization: the effects the robustness benchmark corrupts with, drawn into the
 generated samples so that the classifier learns them (`DatasetSpec.randomize`).
 
-Each family of `shapes.corruptions` but `scale_mode` (which changes the voxelizer, not the data)
-hits a sample with its `probability`, independently of the others, at a continuous severity drawn
-uniformly from its `severity` range (within 1..5; the level is interpolated linearly in the
-family's table, so 1 and 5 are the benchmark's severities 1 and 5). The families apply in ORDER:
-surfaces first, then what removes points, then what moves them; `tilted_remnant` replaces the
-floor left so far, as the benchmark's family does. A randomized sample's scanner noise model is
-drawn uniformly from `noise_models` (empty: the recipe's own).
+Each family of `shapes.corruptions` hits a sample with its `probability`, independently of the
+others, at a continuous severity drawn uniformly from its `severity` range (within 1..5; the level
+is interpolated linearly in the family's table, so 1 and 5 are the benchmark's severities 1 and 5).
+The families apply in ORDER: surfaces first, then what removes points, then what moves them;
+`tilted_remnant` replaces the floor left so far, as the benchmark's family does; `scale_mode`,
+last, voxelizes the sample at a fixed scale instead of fitting it to the grid. A randomized
+sample's scanner noise model is drawn uniformly from `noise_models` (empty: the recipe's own).
 
 Only the `splits` named are randomized (the test split stays clean, so a recipe's own test is
 measured without its randomization). The draws come from streams of their own, derived from
@@ -27,7 +27,7 @@ from shapes.scanner import NOISE_MODELS
 from shapes.voxelize import voxelize
 
 ORDER = ("rim", "floor_patch", "tilted_remnant", "neighbour_fragment",
-         "occlusion", "band_occlusion", "dropout", "density", "noise", "up_error")
+         "occlusion", "band_occlusion", "dropout", "density", "noise", "up_error", "scale_mode")
 TAG = zlib.crc32(b"randomize")
 
 
@@ -76,12 +76,12 @@ class RandomizeSpec:
         object.__setattr__(self, "noise_models", tuple(self.noise_models))
 
     @property
-    def moves_points(self) -> bool:
+    def any_family(self) -> bool:
         """Whether any family applies (they need one-view samples)."""
         return any(draw.probability > 0 for draw in self.families.values())
 
     def applies(self, split: str) -> bool:
-        return split in self.splits and (self.moves_points or bool(self.noise_models))
+        return split in self.splits and (self.any_family or bool(self.noise_models))
 
 
 def _draw(value, name: str) -> FamilyDraw:
@@ -111,9 +111,9 @@ def scanner_for(spec, draws: dict[str, np.random.Generator]):
 def randomize(sample: Sample, spec, draws: dict[str, np.random.Generator]) -> Sample:
     """`sample` (rendered by the recipe `spec`) with the families drawn for it applied, in ORDER,
     and voxelized again when any applied."""
-    if not spec.randomize.moves_points:
+    if not spec.randomize.any_family:
         return sample
-    rendered = sample
+    rendered, voxel = sample, spec.voxel
     for name in ORDER:
         draw, rng = spec.randomize.families[name], draws[name]
         # Both draws are made whether or not the family applies, so a sample's severity does
@@ -124,6 +124,7 @@ def randomize(sample: Sample, spec, draws: dict[str, np.random.Generator]) -> Sa
             level = float(np.interp(severity, SEVERITIES, family.levels))
             points, on_floor = family.at_level(sample, level, rng, spec)
             sample = replace(sample, points=points.astype(np.float32), on_floor=on_floor)
+            voxel = family.grid(voxel, level)
     if sample is rendered:  # nothing applied: its grid is the one rendered
         return sample
-    return replace(sample, voxels=voxelize(sample.points, spec.voxel))
+    return replace(sample, voxels=voxelize(sample.points, voxel))

@@ -12,5 +12,6 @@ families:
   density: {probability: 0.0, severity: [1.0, 5.0]}
   noise: {probability: 0.0, severity: [1.0, 5.0]}
   up_error: {probability: 0.0, severity: [1.0, 5.0]}
+  scale_mode: {probability: 0.0, severity: [1.0, 5.0]}
 splits: [train, val]    # the test split stays clean
 noise_models: []        # scanner noise models a randomized sample draws from; []: the scanner's

@@ -67,6 +67,13 @@ def test_occlusion_removes_points():
         assert len(randomized.points) < 0.6 * len(plain.points)
 
 
+def test_scale_mode_voxelizes_the_same_points_at_a_fixed_scale():
+    for randomized, plain in _pairs(_always("scale_mode")):
+        assert np.array_equal(randomized.points, plain.points)
+        # A grid 1 m across: shapes of 5-30 cm fill a few voxels, far fewer than when fitted.
+        assert 0 < randomized.voxels.sum() < plain.voxels.sum() / 4
+
+
 def _floor_tilt(sample) -> float:
     """Degrees between "up" and the normal of the plane fitted to the sample's floor points."""
     floor = sample.points[sample.on_floor].astype(np.float64)
@@ -108,7 +115,7 @@ def test_the_noise_models_are_drawn_per_sample():
 
 
 @pytest.mark.parametrize(("randomize", "message"), [
-    ({"families": {"scale_mode": {"probability": 0.5}}}, "unknown randomize family 'scale_mode'"),
+    ({"families": {"fog": {"probability": 0.5}}}, "unknown randomize family 'fog'"),
     ({"families": {"rim": {"probability": 1.5}}}, "rim.probability must be in [0, 1]"),
     ({"families": {"rim": {"probability": -0.1}}}, "rim.probability must be in [0, 1]"),
     ({"families": {"rim": {"severity": [0, 6]}}}, "rim.severity must be a range in [1, 5]"),
