@@ -130,14 +130,21 @@ def approach_options(points: np.ndarray, up) -> list[np.ndarray]:
 
 def slides(primitive: Primitive, points: np.ndarray, up, step: float) -> list[np.ndarray]:
     """The pair shifted across its grasp line by multiples of `step` each way, along the approach
-    from above or level across it, as far as the primitive reaches: only the shifts that leave
-    both contacts on its surface (a box face's, a cylinder's side along its axis). Nearest
+    from above, level across it or the primitive's axes across it, as far as the primitive
+    reaches: only the shifts that leave both contacts on its surface (a box face's, a cylinder's
+    side along its axis). Nearest
     first, so that where a face is hidden (behind a neighbour) a pad can still find where it is
     seen."""
     steps = int(np.ceil(float(primitive.dims.max()) / 2 / step))
     line = points[1] - points[0]
+    line = line / np.linalg.norm(line)
     down = approach_direction(points, up)
-    across = [down, np.cross(line / np.linalg.norm(line), down)]
+    across = [down, np.cross(line, down)]
+    # The primitive's own axes across the line too: a cylinder's side runs along its axis only,
+    # which a fit's axis a hair off level puts just off the way from above or across it.
+    for axis in primitive.rotation.T:
+        if abs(axis @ line) < 1e-6 and all(abs(axis @ d) < 1 - 1e-6 for d in across):
+            across.append(axis)
     shifted = [points] + [points + step * k * sign * direction
                           for k in range(1, steps + 1) for direction in across for sign in (1, -1)]
     return [p for p in shifted if on_surface(primitive, p)]

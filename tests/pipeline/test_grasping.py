@@ -123,6 +123,28 @@ def test_with_the_sensor_known_equal_grasps_go_across_its_line_of_sight_first():
         line = (first.points[1] - first.points[0]) / first.width
         sight = np.array(viewpoint) - first.points.mean(axis=0)
         level = sight - (sight @ UP) * UP
-        # Six diameters, 30 degrees apart: the first is within 15 degrees of across the view.
-        assert abs(line @ level) / np.linalg.norm(level) <= np.sin(np.radians(15)) + 1e-9
+        # Twelve diameters, 15 degrees apart: the first is within 7.5 degrees of across the view.
+        assert abs(line @ level) / np.linalg.norm(level) <= np.sin(np.radians(7.5)) + 1e-9
         assert np.isclose(first.score, ranked_grasps(cylinder, UP, cylinder.translation)[0].score)
+
+
+def _lying_cylinder(tilt_deg):
+    """A can 8 cm across and 24 cm long lying along x, its axis tilted `tilt_deg` out of level
+    (a fit's axis is never exactly level)."""
+    t = np.radians(tilt_deg)
+    axis = np.array([np.cos(t), 0, np.sin(t)])
+    rotation = np.stack([np.cross([0, 1.0, 0], axis), [0, 1.0, 0], axis], axis=1)
+    return Primitive("cylinder", np.array([0.08, 0.08, 0.24]), rotation, np.array([0, 0, 0.04]))
+
+
+def test_a_lying_cylinders_diameters_slide_along_its_axis_level_or_not():
+    # Where a neighbour in front hides a can's middle, a grasp slid along it can still land on
+    # measured surface.
+    for tilt in (0.0, 0.5):
+        cylinder = _lying_cylinder(tilt)
+        diameters = [g for g in ranked_grasps(cylinder, UP, cylinder.translation)
+                     if np.isclose(g.width, 0.08)]
+        along = {round(float((g.points.mean(axis=0) - cylinder.translation)
+                             @ cylinder.rotation[:, 2]), 3) for g in diameters}
+        assert len(along) >= 15 and max(along) >= 0.09 and min(along) <= -0.09
+        assert cylinder.surface_distance(np.concatenate([g.points for g in diameters])).max() < 1e-9
