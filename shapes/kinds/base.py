@@ -22,8 +22,10 @@ ContactPair = tuple[np.ndarray, np.ndarray]
 # A placed shape before it is a Primitive: dims, rotation, translation.
 Placement = tuple[np.ndarray, np.ndarray, np.ndarray]
 # Diameters a round section is gripped across, evenly spaced: a single view sees the pads of one
-# nearly across its line of sight, and one of them clears a neighbour.
-DIAMETERS = 6
+# nearly across its line of sight, and one of them clears a neighbour. 15 degrees apart: a can's
+# silhouette is seen to 15-25 degrees short of its edge, so a pad 15 degrees off the edge (at 30
+# apart) lies too far beyond the last point to be checked against it (pipeline.grasp_checks).
+DIAMETERS = 12
 
 
 @dataclass(frozen=True)
