@@ -132,9 +132,8 @@ def slides(primitive: Primitive, points: np.ndarray, up, step: float) -> list[np
     """The pair shifted across its grasp line by multiples of `step` each way, along the approach
     from above, level across it or the primitive's axes across it, as far as the primitive
     reaches: only the shifts that leave both contacts on its surface (a box face's, a cylinder's
-    side along its axis). Nearest
-    first, so that where a face is hidden (behind a neighbour) a pad can still find where it is
-    seen."""
+    side along its axis). Nearest first, so that where a face is hidden (behind a neighbour) a
+    pad can still find where it is seen."""
     steps = int(np.ceil(float(primitive.dims.max()) / 2 / step))
     line = points[1] - points[0]
     line = line / np.linalg.norm(line)
