@@ -140,7 +140,7 @@ def slides(primitive: Primitive, points: np.ndarray, up, step: float) -> list[np
     down = approach_direction(points, up)
     across = [down, np.cross(line, down)]
     # The primitive's own axes across the line too: a cylinder's side runs along its axis only,
-    # which a fit's axis a hair off level puts just off the way from above or across it.
+    # and a fitted axis is never exactly level, so the shifts from above or across miss it.
     for axis in primitive.rotation.T:
         if abs(axis @ line) < 1e-6 and all(abs(axis @ d) < 1 - 1e-6 for d in across):
             across.append(axis)
