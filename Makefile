@@ -58,7 +58,8 @@ test-fast: setup
 # The studies (docs/results.md): `make study-architectures` trains the sweep (started again, it
 # runs only the jobs missing or unfinished), compares its runs on the synthetic test split, the
 # corruption suite, open-set shapes and, where ../shared/real is, the real objects, and copies the
-# comparison's tables and figures to docs/results/<study>/. CPU hours: see docs/results.md.
+# comparison's tables and figures to docs/results/<study>/, keeping the rows there of runs whose
+# folders this machine lacks. CPU hours: see docs/results.md.
 STUDIES := architectures proportions dataset_size resolution views
 REAL ?= ../shared/real/manifest.csv
 STUDY_MEASURES := study.corruption_size=50 study.open_set_size=200 \
@@ -69,6 +70,7 @@ studies: $(addprefix study-,$(STUDIES))
 study-%: setup
 	$(PY) train.py -m study=$*
 	$(PY) evaluate.py sweep=multirun/study/$* $(STUDY_MEASURES) hydra.run.dir=outputs/study/$* \
+	  $(if $(wildcard docs/results/$*/comparison.csv),earlier=docs/results/$*/comparison.csv) \
 	  $(if $(filter architectures,$*),'study.baselines=[geometric,default]')
 	mkdir -p docs/results/$*
 	cp outputs/study/$*/comparison.md outputs/study/$*/comparison.csv outputs/study/$*/*.png \

@@ -4,6 +4,7 @@
     python evaluate.py real=../shared/real/manifest.csv  # real objects and scenes
     python evaluate.py test=data/thesis/test.npz checkpoint=outputs/train/RUN
     python evaluate.py sweep=multirun/train/DATE [real=MANIFEST]   # compare a sweep's runs
+    python evaluate.py sweep=DIR earlier=docs/results/NAME/comparison.csv  # and keep those rows
 
 The work is done by the `evaluation` package. Writes metrics.json, objects.csv, scenes.csv,
 confusion.csv/.md, confidences.md, report.md and its figures into the run folder

@@ -13,6 +13,8 @@ symmetric: true       # average the net over its 8 symmetries about up (model.sy
 test: null            # synthetic split(s): DIR/test.npz, or a list
 real: null            # manifest(s) in ../shared/real/README.md's format, or a list
 sweep: null           # a training sweep's folder (multirun/train/...): compare its runs
+earlier: null         # with sweep=: an earlier comparison.csv of the same study; its rows for
+                      # runs this sweep folder lacks are kept as they were measured
 study:                # with sweep=: what each finished run is measured on besides its test split
   corruption_size: 0  # test shapes under benchmarks.robustness' suite (0: not measured)
   corruption_families: null  # the suite's families to run, e.g. [occlusion]; null: all

@@ -3,9 +3,12 @@
 A sweep folder is what `python train.py -m ...` writes: one sub-folder per job with its
 `.hydra/overrides.yaml`, and, when the job finished, `metrics.json` and `checkpoints/best`. A job
 that failed or left no checkpoint is a row with its status, never dropped. `compare` (what
-`python evaluate.py sweep=DIR` does) writes the comparison's tables, figures and report.
+`python evaluate.py sweep=DIR` does) writes the comparison's tables, figures and report; given
+an earlier comparison.csv of the same study, it keeps that one's rows for the runs the sweep
+folder no longer holds (a study whose run folders stayed on another machine).
 """
 
+import csv
 import hashlib
 import json
 from dataclasses import asdict, dataclass
@@ -63,6 +66,45 @@ def sweep_runs(folder) -> list[dict]:
     return rows
 
 
+def earlier_rows(path) -> tuple[list[dict], list[str]]:
+    """The rows of an earlier comparison.csv as compare made them (numbers as numbers, an empty
+    cell as None, no confusion matrix) and its swept keys: the columns between status and
+    val_accuracy, kept as text."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"earlier={path}: no such file")
+    try:
+        with path.open(newline="") as stream:
+            reader = csv.DictReader(stream)
+            columns, rows = reader.fieldnames or [], list(reader)
+    except (UnicodeDecodeError, csv.Error) as error:
+        raise InputError(f"earlier={path}: not a CSV file ({error})") from None
+    if columns[:2] != ["run", "status"] or "val_accuracy" not in columns:
+        raise InputError(f"earlier={path}: not a comparison.csv (its columns are not run, "
+                         f"status, the swept keys, val_accuracy, ...)")
+    keys = columns[2:columns.index("val_accuracy")]
+    out = []
+    for row in rows:
+        try:
+            numbers = {c: None if row[c] in ("", None) else float(row[c])
+                       for c in columns[columns.index("val_accuracy"):]}
+        except ValueError as error:
+            raise InputError(f"earlier={path}: run {row['run']}: {error}") from None
+        if numbers.get("parameters") is not None:
+            numbers["parameters"] = int(numbers["parameters"])
+        out.append({"run": row["run"], "status": row["status"], **{k: row[k] for k in keys},
+                    "overrides": " ".join(f"{k}={row[k]}" for k in keys), **numbers})
+    return out, keys
+
+
+def merged(earlier: list[dict], rows: list[dict]) -> list[dict]:
+    """The earlier rows in their order, each replaced by this comparison's row of the same run
+    where it has one, then this comparison's other rows."""
+    current = {row["run"]: row for row in rows}
+    kept = [current.pop(row["run"], row) for row in earlier]
+    return kept + list(current.values())
+
+
 def recalls(confusion, classes) -> dict:
     """recall_<class> of each of the four classes from a confusion matrix (None for a class with
     no shape)."""
@@ -75,9 +117,12 @@ def recalls(confusion, classes) -> dict:
 
 def varying_keys(rows: list[dict]) -> list[str]:
     """The override keys that differ between runs (the sweep's axes), seed last."""
-    keys = [k for k in rows[0] if k not in ("run", "overrides", "status", "confusion", *METRICS)
-            and not k.startswith("recall_")]
-    return sorted(keys, key=lambda k: (k == "seed", k))
+    return seed_last(k for k in rows[0] if k not in ("run", "overrides", "status", "confusion",
+                                                     *METRICS) and not k.startswith("recall_"))
+
+
+def seed_last(keys) -> list[str]:
+    return sorted(set(keys), key=lambda k: (k == "seed", k))
 
 
 def grouped(rows: list[dict], key: str, metric: str = "test_accuracy") -> list[tuple]:
@@ -134,6 +179,12 @@ def compare(config, run: Path) -> list[dict]:
     beside them; writes comparison.csv/.md, a summary per swept key, figures and report.md."""
     rows = sweep_runs(config.sweep)
     keys = varying_keys(rows)
+    earlier, earlier_keys = earlier_rows(config.earlier) if config.get("earlier") else ([], [])
+    if earlier_keys:
+        keys = seed_last([*keys, *earlier_keys])
+        for row in rows:  # a key this sweep does not vary is still one of its overrides
+            row |= {k: v for k, v in _overrides(Path(config.sweep) / row["run"]).items()
+                    if k in keys and k not in row}
     study = StudySpec.from_config(config.get("study") or {})
     manifests = config_paths(config.real)
     objects = [o for m in manifests for o in read_manifest(m).objects]
@@ -147,6 +198,7 @@ def compare(config, run: Path) -> list[dict]:
         if not finished:
             raise InputError(f"study.baselines: no finished run whose recipe {name} could use")
         rows.append(measured.baseline(name, finished[0], keys))
+    rows = merged(earlier, rows)
     measures = study.columns(bool(objects))
     columns = ["run", "status", *keys, "val_accuracy", "test_accuracy", "time_to_target_s",
                "train_samples_per_s", "wall_s", *measures,

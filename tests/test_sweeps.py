@@ -56,6 +56,23 @@ def test_the_comparison_has_a_row_per_run_and_a_figure_per_axis(joblib_sweep):
     assert report.count("true \\ predicted") == 4
 
 
+def test_a_comparison_keeps_an_earlier_ones_rows_of_runs_it_lacks(joblib_sweep):
+    tmp_path, _ = joblib_sweep
+    assert _compare(tmp_path, tmp_path / "sweep").returncode == 0
+    lines = (tmp_path / "cmp" / "comparison.csv").read_text().splitlines()
+    gone = lines[1].split(",")
+    gone[0:4] = ["9", "ok", "pointnet", "uniform"]  # a run whose folder is not here
+    earlier = tmp_path / "earlier.csv"
+    earlier.write_text("\n".join([*lines[:2], ",".join(gone)]) + "\n")
+    result = _compare(tmp_path, tmp_path / "sweep", f"earlier={earlier}", name="kept")
+    assert result.returncode == 0, result.stderr
+    rows = list(csv.DictReader((tmp_path / "kept" / "comparison.csv").open()))
+    assert [r["run"] for r in rows] == ["0", "9", "1", "2", "3"]
+    assert rows[0] == next(csv.DictReader(lines))  # measured again, the same
+    assert (rows[1]["model"], rows[1]["test_accuracy"]) == ("pointnet", gone[5])
+    assert "| pointnet | 1 |" in (tmp_path / "kept" / "comparison.md").read_text()
+
+
 def test_a_study_comparison_measures_each_run_once_beside_the_geometric_baseline(joblib_sweep):
     tmp_path, _ = joblib_sweep
     study = ("study.corruption_size=2", "study.corruption_families=[dropout]",

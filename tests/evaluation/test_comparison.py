@@ -1,9 +1,18 @@
 """The study comparison's pieces on hand-made rows: per-class recall, mean +- std summaries,
-and its settings checked before anything is measured."""
+an earlier comparison's rows kept, and its settings checked before anything is measured."""
 
 import pytest
 
-from evaluation.comparison import StudySpec, mean_std, recalls, summary_table, varying_keys
+from evaluation.comparison import (
+    StudySpec,
+    earlier_rows,
+    mean_std,
+    merged,
+    recalls,
+    summary_table,
+    varying_keys,
+)
+from evaluation.report import write_csv
 from shapes import InputError
 
 
@@ -34,6 +43,48 @@ def test_the_summary_groups_runs_by_the_swept_value_over_their_seeds():
     table = summary_table(rows, "model", [], real=False)
     assert "| thesis | 2 | 85.0 +- 5.0 |" in table
     assert "| voxnet | 1 | 70.0 |" in table  # the failed run is not counted
+
+
+COLUMNS = ["run", "status", "splits.train", "seed", "val_accuracy", "test_accuracy",
+           "time_to_target_s", "real_accuracy", "parameters", "recall_cube"]
+
+
+def test_an_earlier_comparison_reads_back_as_the_rows_that_made_it(tmp_path):
+    rows = [{"run": "seed=0,splits.train=750", "status": "ok", "splits.train": "750",
+             "seed": "0", "val_accuracy": 0.84, "test_accuracy": 0.8, "time_to_target_s": None,
+             "real_accuracy": 0.83, "parameters": 972134, "recall_cube": 0.74},
+            {"run": "seed=1,splits.train=750", "status": "failed: no metrics.json",
+             "splits.train": "750", "seed": "1"}]
+    write_csv(tmp_path / "comparison.csv", rows, COLUMNS)
+    read, keys = earlier_rows(tmp_path / "comparison.csv")
+    assert keys == ["splits.train", "seed"]
+    assert read[0] == rows[0] | {"overrides": "splits.train=750 seed=0"}
+    assert read[1]["status"] == "failed: no metrics.json" and read[1]["test_accuracy"] is None
+    assert summary_table(read, "splits.train", ["real_accuracy"], real=False).count("| 750 | 1 |")
+
+
+def test_a_run_of_this_comparison_replaces_its_earlier_row_and_new_runs_follow():
+    earlier = [{"run": "a", "test_accuracy": 0.1}, {"run": "b", "test_accuracy": 0.2}]
+    rows = [{"run": "c", "test_accuracy": 0.9}, {"run": "a", "test_accuracy": 0.5}]
+    assert merged(earlier, rows) == [{"run": "a", "test_accuracy": 0.5},
+                                     {"run": "b", "test_accuracy": 0.2},
+                                     {"run": "c", "test_accuracy": 0.9}]
+
+
+@pytest.mark.parametrize(("text", "message"), [
+    (None, "no such file"),
+    ("model,accuracy\nthesis,0.9\n", "not a comparison.csv"),
+    ("run,status,seed,val_accuracy\n0,ok,0,high\n", "run 0: could not convert string"),
+    (b"\xff\xfe\x00run", "not a CSV file"),
+])
+def test_a_bad_earlier_comparison_is_named(tmp_path, text, message):
+    path = tmp_path / "comparison.csv"
+    if isinstance(text, str):
+        path.write_text(text)
+    elif text is not None:
+        path.write_bytes(text)
+    with pytest.raises(InputError, match=f"earlier={path}: {message}"):
+        earlier_rows(path)
 
 
 @pytest.mark.parametrize(("settings", "message"), [
