@@ -12,15 +12,17 @@ checks ask the measured points (the downsampled scene cloud, "up" from segmentat
   as the grasp there (both pads may be so: a box seen from in front, gripped across its sides).
 - `friction_cone`: at each seen pad, the normal of its points (their plane, by PCA) lies within
   the friction cone, atan(friction) around the grasp line; with no pad seen it is not measured
-  (null in result.json).
-- `clearance`: the open fingers (at width + `open_margin`), swept from `approach_distance` back
-  along the approach to the contacts, and the space between them hold at most `max_intruders` of
-  the scene's other points (the support, the other objects, what no object took); the fingers'
-  and the palm behind them, swept in alike, hold none of the object's own either (a finger would
-  land on it: the object is wider than the grasp by more than the margin on the way in). A single
-  view also hides what lies behind the other objects: the fingers' and the palm's way must be
-  clear of the space up to `occluded_depth` behind each of their points along its line of sight
-  (sampled every `SHADOW_STEP`), which may be the rest of that object.
+  (null in result.json). Points that are a strip give no plane: on a face turned from the sensor
+  (a sphere's or a cylinder's silhouette, seen edge-on) such a pad is its surface's `edge`.
+- `clearance`: the open fingers (at width + `open_margin`, at most the gripper's opening), swept
+  from `approach_distance` back along the approach to the contacts, and the space between them
+  hold at most `max_intruders` of the scene's other points (the support, the other objects, what
+  no object took); the fingers' and the palm behind them, swept in alike, hold none of the
+  object's own either (a finger would land on it: the object is wider than the grasp by more than
+  the margin on the way in). A single view also hides what lies behind the other objects: the
+  fingers' and the palm's way must be clear of the space up to `occluded_depth` behind each of
+  their points along its line of sight (sampled every `SHADOW_STEP`), which may be the rest of
+  that object.
 
 The pad frame: `line` runs from contact 0 to contact 1, `approach` is the way the gripper moves,
 `side` = line x approach runs along the pad's width. `choose_grasp` tries an object's candidates
@@ -43,6 +45,10 @@ from pipeline.grasping import Grasp, Gripper
 CHECKS = ("pad_surface", "friction_cone", "clearance")
 FAILURES = {"pad_surface": "no_surface_under_pad", "friction_cone": "outside_friction_cone",
             "clearance": "approach_blocked"}
+# A pad's points span a plane when, across the pad, their spread both ways is at least this part
+# of a fully seen pad's (pad_size / sqrt(12)): not a strip one grid row wide, whose plane is
+# the sensor's noise.
+PLANE_SPREAD = 0.25
 SHADOW_STEP = 0.01  # m between the points standing in for the space hidden behind an object
 OCCLUDER_HEIGHT = 0.01  # m above the support: lower points are the support, which hides nothing
 
@@ -175,16 +181,26 @@ def pad_evidence(grasp: Grasp, view: ScanView, gripper: Gripper,
     evidence = []
     for contact, normal, outward in zip(grasp.points, grasp.normals, (-1.0, 1.0), strict=True):
         local = (view.own - contact) @ frame.T
-        on_pad = view.own[pad_points(local, gripper.pad_size, spec.surface_tolerance)]
+        near = pad_points(local, gripper.pad_size, spec.surface_tolerance)
+        on_pad = view.own[near]
         sight = view.viewpoint - contact
         turned_away = normal @ sight < hidden * np.linalg.norm(sight)
-        if len(on_pad) >= spec.min_pad_points:
+        enough = len(on_pad) >= spec.min_pad_points
+        if enough and (not turned_away or spans_pad(local[near, 1:], gripper.pad_size)):
             evidence.append(("seen", on_pad))
-        elif turned_away and edge_reached(local, outward, gripper, spec.surface_tolerance):
+        elif turned_away and (enough or edge_reached(local, outward, gripper,
+                                                     spec.surface_tolerance)):
             evidence.append(("edge", on_pad))
         else:
             evidence.append((None, on_pad))
     return evidence
+
+
+def spans_pad(across: np.ndarray, pad_size: float) -> bool:
+    """Whether points on a pad (their coordinates across it: along the approach and the side)
+    spread both ways as PLANE_SPREAD asks."""
+    least = np.linalg.eigvalsh(np.cov((across - across.mean(axis=0)).T))[0]
+    return bool(np.sqrt(max(least, 0.0)) >= PLANE_SPREAD * pad_size / np.sqrt(12))
 
 
 def plane_normal(points: np.ndarray) -> np.ndarray:
@@ -205,7 +221,7 @@ def swept_boxes(grasp: Grasp, gripper: Gripper, spec: ScanCheckSpec) -> dict[str
     back and the space `between` them at the end, which only other points may not enter, and
     the `palm` (`palm_thickness`, across the gripper's whole opening) swept in behind them; in the
     fingers' and the palm's the object's own points count too."""
-    half = grasp.width / 2 + spec.open_margin / 2
+    half = min(grasp.width + spec.open_margin, gripper.max_width) / 2  # as far as they open
     tip = gripper.pad_size / 2  # the fingertip leads the pad's centre by half a pad
     back = tip - gripper.finger_length
     start = back - spec.approach_distance

@@ -94,6 +94,27 @@ def test_measured_normals_tilted_beyond_the_friction_cone_fail():
     assert check_grasp(_across_x_from_above(box), view, GRIPPER, SPEC).failed == "friction_cone"
 
 
+def test_a_pad_whose_points_are_a_strip_gives_no_normal_on_a_face_turned_away():
+    box = _box()
+    grasp = _across_x_from_above(box)
+    right = np.argmax(grasp.points[:, 0])
+    scan = _box_scan()
+    scan = scan[~np.isclose(scan[:, 2], 0.08)]  # the top face unseen, so it meets neither pad
+    # A column of points down each pad, jittered along x by the sensor's noise: a face seen
+    # edge-on, as a silhouette is. They fit no plane (PCA's least spread is along y).
+    strips = [point + np.outer(np.arange(-2, 3) * STEP, [0, 0, 1])
+              + np.outer(0.0015 * np.array([1, -1, 1, -1, 1]), [1, 0, 0])
+              for point in grasp.points]
+    # The right face, turned away from the sensor: its strip is the surface's edge.
+    view = ScanView(np.concatenate([scan, strips[right]]), _table(), VIEWPOINT)
+    outcome = check_grasp(grasp, view, GRIPPER, SPEC)
+    assert outcome.failed is None and outcome.pads[right] == "edge"
+    # The left face, which the sensor looks at: its strip is seen, and its plane must fit.
+    left = np.isclose(scan[:, 0], -0.03)
+    view = ScanView(np.concatenate([scan[~left], strips[1 - right]]), _table(), VIEWPOINT)
+    assert check_grasp(grasp, view, GRIPPER, SPEC).failed == "friction_cone"
+
+
 def test_a_flat_box_wider_than_the_opening_has_no_grasp_and_says_why():
     flat = _box((0.26, 0.28, 0.05))
     scan = np.concatenate([_rectangle(2, 0.05, (-0.13, -0.14), (0.13, 0.14)),
@@ -114,6 +135,18 @@ def test_a_blocked_best_grasp_is_replaced_by_the_next_candidate():
     assert chosen.grasp is not candidates[0]
     assert check_grasp(chosen.grasp, view, GRIPPER, SPEC).failed is None
     assert grasp_fields(chosen)["grasp"]["candidates"]["best_failed"] == "approach_blocked"
+
+
+def test_a_grasp_as_wide_as_the_opening_lands_its_fingers_on_the_measured_face():
+    half = (GRIPPER.max_width - 0.002) / 2  # the fingers open 1 mm beyond each face, no more
+    box = _box((2 * half, 0.1, 0.08))
+    scan = _box_scan((half, 0.05, 0.04))
+    left = np.isclose(scan[:, 0], -half)
+    grasp = _across_x_from_above(box)
+    assert check_grasp(grasp, ScanView(scan, _table(), VIEWPOINT), GRIPPER, SPEC).failed is None
+    scan[left, 0] -= 0.002 * (np.arange(left.sum()) % 2)  # the sensor's noise across the face
+    view = ScanView(scan, _table(), VIEWPOINT)
+    assert check_grasp(grasp, view, GRIPPER, SPEC).failed == "clearance"
 
 
 def test_the_palm_spans_the_whole_opening_however_narrow_the_grasp():
@@ -151,7 +184,8 @@ def test_a_face_hidden_in_the_middle_by_a_neighbour_is_gripped_where_it_is_seen(
     neighbour = _rectangle(1, -0.1, (-0.08, 0.0), (0.08, 0.2))
     view = ScanView(scan, np.concatenate([_table(), neighbour]), VIEWPOINT)
     chosen = choose_grasp(ranked_grasps(box, UP, box.translation, GRIPPER), view, GRIPPER, SPEC)
-    assert np.isclose(chosen.grasp.width, 0.05) and chosen.pads == ("seen", "seen")
+    # The back face is never seen: its pad meets the top face's measured edge, a strip.
+    assert np.isclose(chosen.grasp.width, 0.05) and chosen.pads == ("edge", "seen")
     assert chosen.failures[0] == "no_surface_under_pad"  # the central candidates came first
     contacts = chosen.grasp.points
     assert np.all(np.abs(contacts[:, 0]) > 0.08) or np.all(contacts[:, 2] > 0.19 - 0.02)
