@@ -161,6 +161,13 @@ def _overrides(job: Path) -> dict:
     return out
 
 
+def with_keys(row: dict, overrides: dict, keys: list[str]) -> dict:
+    """The row with the `keys` it lacks taken from its job's `overrides` (a key this sweep does
+    not vary is still one of them) and its `overrides` text naming every key it has."""
+    row = row | {k: v for k, v in overrides.items() if k in keys and k not in row}
+    return row | {"overrides": " ".join(f"{k}={row[k]}" for k in keys if k in row)}
+
+
 def _last_error(job: Path) -> str:
     """': <the last line of the job's log that names an error>', or ''."""
     for name in ("train.log", f"{job.name}.log"):
@@ -182,9 +189,8 @@ def compare(config, run: Path) -> list[dict]:
     earlier, earlier_keys = earlier_rows(config.earlier) if config.get("earlier") else ([], [])
     if earlier_keys:
         keys = seed_last([*keys, *earlier_keys])
-        for row in rows:  # a key this sweep does not vary is still one of its overrides
-            row |= {k: v for k, v in _overrides(Path(config.sweep) / row["run"]).items()
-                    if k in keys and k not in row}
+        rows = [with_keys(row, _overrides(Path(config.sweep) / row["run"]), keys)
+                for row in rows]
     study = StudySpec.from_config(config.get("study") or {})
     manifests = config_paths(config.real)
     objects = [o for m in manifests for o in read_manifest(m).objects]

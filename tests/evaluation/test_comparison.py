@@ -11,6 +11,7 @@ from evaluation.comparison import (
     recalls,
     summary_table,
     varying_keys,
+    with_keys,
 )
 from evaluation.report import write_csv
 from shapes import InputError
@@ -69,6 +70,13 @@ def test_a_run_of_this_comparison_replaces_its_earlier_row_and_new_runs_follow()
     assert merged(earlier, rows) == [{"run": "a", "test_accuracy": 0.5},
                                      {"run": "b", "test_accuracy": 0.2},
                                      {"run": "c", "test_accuracy": 0.9}]
+
+
+def test_a_run_alone_in_its_sweep_takes_the_earlier_comparisons_keys_from_its_overrides():
+    row = {"run": "seed=2,splits.train=12000", "overrides": "", "status": "ok"}
+    overrides = {"study": "dataset_size", "seed": "2", "splits.train": "12000"}
+    assert with_keys(row, overrides, ["splits.train", "seed"]) == row | {
+        "splits.train": "12000", "seed": "2", "overrides": "splits.train=12000 seed=2"}
 
 
 @pytest.mark.parametrize(("text", "message"), [
