@@ -136,18 +136,56 @@ def grouped(rows: list[dict], key: str, metric: str = "test_accuracy") -> list[t
     return out
 
 
-def plot_grouped(path, rows: list[dict], key: str, metric: str = "test_accuracy") -> None:
+CURVE_METRICS = ("test_accuracy", "real_accuracy", "corruption_accuracy")
+
+
+def curves(rows: list[dict], key: str) -> dict[str, list[tuple]] | None:
+    """For a key whose values are all numbers (a dataset's size, a grid's side): each of
+    CURVE_METRICS that some run has, as its `grouped` (value, mean, std, n) in the order of the
+    values, the values as numbers; None for a key with a value that is not a number."""
+    try:
+        order = sorted({float(r[key]) for r in rows})
+    except (TypeError, ValueError):
+        return None
+    out = {}
+    for metric in CURVE_METRICS:
+        groups = {float(g[0]): g[1:] for g in grouped(rows, key, metric)}
+        if groups:
+            out[metric] = [(x, *groups[x]) for x in order if x in groups]
+    return out
+
+
+def plot_grouped(path, rows: list[dict], key: str) -> None:
+    """A numeric key's learning curve (`curves`, log x where its values span 8x or more), or
+    test accuracy by value as bars; means and the spread over the other runs."""
     from model.figures import pyplot, save_figure
 
     plt = pyplot()
-    groups = grouped(rows, key, metric)
+    lines = curves(rows, key)
+    if lines:
+        figure, ax = plt.subplots(figsize=(6.5, 3.8))
+        for metric, groups in lines.items():
+            x, mean, std, _ = zip(*groups, strict=True)
+            ax.errorbar(x, mean, yerr=std, marker="o", capsize=3,
+                        label=metric.removesuffix("_accuracy"))
+        values = [g[0] for groups in lines.values() for g in groups]
+        if max(values) >= 8 * min(values) > 0:
+            ax.set_xscale("log")
+        ax.set_xticks(sorted(set(values)), [f"{v:g}" for v in sorted(set(values))])
+        ax.minorticks_off()
+        ax.legend()
+        ax.grid(alpha=0.3)
+        ax.set(ylabel="accuracy", xlabel=key, title=f"accuracy by {key} (mean, std)")
+        save_figure(figure, path)
+        return
+    groups = grouped(rows, key)
     figure, ax = plt.subplots(figsize=(1.2 * len(groups) + 2, 3.5))
     ax.bar(range(len(groups)), [g[1] for g in groups], yerr=[g[2] for g in groups], capsize=4,
            color="tab:blue")
     ax.set_xticks(range(len(groups)), [f"{g[0]}\n(n={g[3]})" for g in groups])
     low = min(g[1] - g[2] for g in groups) if groups else 0
-    ax.set(ylabel=metric.replace("_", " "), xlabel=key, ylim=(max(0, low - 0.05), 1.0),
-           title=f"{metric.replace('_', ' ')} by {key} (mean, std)")
+    ax.set(ylabel="test accuracy", xlabel=key, ylim=(max(0, low - 0.05), 1.0),
+           title=f"test accuracy by {key} (mean, std)")
     save_figure(figure, path)
 
 
@@ -221,7 +259,7 @@ def compare(config, run: Path) -> list[dict]:
     for key in (k for k in keys if k != "seed"):
         if grouped(rows, key):
             plot_grouped(run / f"by_{key}.png", rows, key)
-            lines.append(f"![test accuracy by {key}](by_{key}.png)\n")
+            lines.append(f"![accuracy by {key}](by_{key}.png)\n")
     for row in rows:
         if row.get("confusion"):
             lines += [f"## Run {row['run']}: {row['overrides']}\n",

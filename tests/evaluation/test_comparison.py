@@ -5,6 +5,7 @@ import pytest
 
 from evaluation.comparison import (
     StudySpec,
+    curves,
     earlier_rows,
     mean_std,
     merged,
@@ -70,6 +71,18 @@ def test_a_run_of_this_comparison_replaces_its_earlier_row_and_new_runs_follow()
     assert merged(earlier, rows) == [{"run": "a", "test_accuracy": 0.5},
                                      {"run": "b", "test_accuracy": 0.2},
                                      {"run": "c", "test_accuracy": 0.9}]
+
+
+def test_a_numeric_key_gives_a_curve_per_measured_metric_in_the_order_of_its_values():
+    rows = [{"splits.train": "12000", "test_accuracy": 0.98, "real_accuracy": 0.95},
+            {"splits.train": "750", "test_accuracy": 0.80, "real_accuracy": None},
+            {"splits.train": "750", "test_accuracy": 0.84, "real_accuracy": 0.85}]
+    lines = curves(rows, "splits.train")
+    assert list(lines) == ["test_accuracy", "real_accuracy"]  # no run has corruption_accuracy
+    assert lines["test_accuracy"] == [(750.0, pytest.approx(0.82), pytest.approx(0.02), 2),
+                                      (12000.0, 0.98, 0.0, 1)]
+    assert lines["real_accuracy"][0] == (750.0, 0.85, 0.0, 1)
+    assert curves([{"model": "thesis", "test_accuracy": 0.9}], "model") is None
 
 
 def test_a_run_alone_in_its_sweep_takes_the_earlier_comparisons_keys_from_its_overrides():
