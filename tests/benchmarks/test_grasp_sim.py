@@ -2,17 +2,22 @@
 one tiny run end to end."""
 
 import csv
+from dataclasses import replace
 
 import numpy as np
 import pytest
+from hydra import compose, initialize_config_dir
 
-from tests.helpers import run_module
+from tests.helpers import REPO, run_module
 
 pytest.importorskip("mujoco", reason="the grasp benchmark needs the sim extra (mujoco)")
 
 from benchmarks.grasp_sim import closure_agreement, rates, summary_line
 from graspsim.proposals import random_antipodal, recovery_grasp
+from graspsim.trial import TrialSpec
 from pipeline.grasping import Gripper
+from shapes.scenes import SceneSpec
+from shapes.settings import build
 
 
 def _sphere_points(radius=0.03, count=2000, seed=0):
@@ -83,8 +88,18 @@ def test_one_scene_end_to_end(tmp_path):
     assert len(graspable) == int(last.rsplit("n=", 1)[1])
 
 
+def test_the_config_is_the_trial_and_tabletop_defaults_and_takes_their_overrides():
+    with initialize_config_dir(str(REPO / "configs"), version_base="1.3"):
+        default = compose("grasp_sim")
+        wet = compose("grasp_sim", overrides=["trial.friction=0.2", "tabletop.objects=3"])
+    assert build(TrialSpec, default.trial, "trial") == TrialSpec()
+    assert build(SceneSpec, default.tabletop, "tabletop") == SceneSpec()
+    assert build(TrialSpec, wet.trial, "trial") == replace(TrialSpec(), friction=0.2)
+    assert build(SceneSpec, wet.tabletop, "tabletop") == replace(SceneSpec(), objects=3)
+
+
 def test_a_bad_trial_value_is_one_line(tmp_path):
-    done = run_module("benchmarks.grasp_sim", "scenes=1", "+trial.friction=-1",
+    done = run_module("benchmarks.grasp_sim", "scenes=1", "trial.friction=-1",
                       f"hydra.run.dir={tmp_path}", cwd=tmp_path)
     assert done.returncode == 1
     assert done.stderr.strip().splitlines() == ["error: trial.friction must be > 0, got -1"]
