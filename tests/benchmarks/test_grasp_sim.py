@@ -44,7 +44,10 @@ def test_the_recovery_grasp_grips_the_points_box_across_a_level_side():
     # about the third axis, chosen by the CPU's float rounding.
     grasp = recovery_grasp(_sphere_points(0.03) * [1, 2, 1.5], Gripper())
     assert min(abs(grasp.width - 0.06), abs(grasp.width - 0.12)) < 0.005
-    assert abs(grasp.points[1, 2] - grasp.points[0, 2]) < 0.005
+    # Level within the tilt 2000 points leave in the frame (its major axis 2.7 deg off level):
+    # which of the two level sides is gripped differs between CPUs (AVX2 or AVX-512).
+    line = grasp.points[1] - grasp.points[0]
+    assert abs(line[2]) / np.linalg.norm(line) < np.sin(np.radians(5))
 
 
 def _row(method, success, closure, kind="cube"):
