@@ -19,14 +19,19 @@ def run_script(script: Path, *args: str, cwd: Path, env=None) -> subprocess.Comp
     return _run([str(script), *args], cwd, env)
 
 
-def pipeline_spec(*overrides: str):
-    """The PipelineSpec `python -m pipeline` builds from configs/pipeline.yaml and overrides."""
+def compose_config(name: str, *overrides: str):
+    """configs/<name>.yaml composed with `overrides`, as its entry point composes it."""
     from hydra import compose, initialize_config_dir
 
+    with initialize_config_dir(str(REPO / "configs"), version_base="1.3"):
+        return compose(name, overrides=list(overrides))
+
+
+def pipeline_spec(*overrides: str):
+    """The PipelineSpec `python -m pipeline` builds from configs/pipeline.yaml and overrides."""
     from pipeline.scene import PipelineSpec
 
-    with initialize_config_dir(str(REPO / "configs"), version_base="1.3"):
-        return PipelineSpec.from_config(compose("pipeline", overrides=list(overrides)))
+    return PipelineSpec.from_config(compose_config("pipeline", *overrides))
 
 
 def _run(args, cwd, env) -> subprocess.CompletedProcess:

@@ -6,9 +6,8 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from hydra import compose, initialize_config_dir
 
-from tests.helpers import REPO, run_module
+from tests.helpers import compose_config, run_module
 
 pytest.importorskip("mujoco", reason="the grasp benchmark needs the sim extra (mujoco)")
 
@@ -92,9 +91,8 @@ def test_one_scene_end_to_end(tmp_path):
 
 
 def test_the_config_is_the_trial_and_tabletop_defaults_and_takes_their_overrides():
-    with initialize_config_dir(str(REPO / "configs"), version_base="1.3"):
-        default = compose("grasp_sim")
-        wet = compose("grasp_sim", overrides=["trial.friction=0.2", "tabletop.objects=3"])
+    default = compose_config("grasp_sim")
+    wet = compose_config("grasp_sim", "trial.friction=0.2", "tabletop.objects=3")
     assert build(TrialSpec, default.trial, "trial") == TrialSpec()
     assert build(SceneSpec, default.tabletop, "tabletop") == SceneSpec()
     assert build(TrialSpec, wet.trial, "trial") == replace(TrialSpec(), friction=0.2)

@@ -2,19 +2,14 @@
 peak it is measured against."""
 
 import numpy as np
-from hydra import compose, initialize_config_dir
 
 from benchmarks.throughput import forward_flops, matmul_peak
-from tests.helpers import REPO
-
-
-def _config(*overrides):
-    with initialize_config_dir(str(REPO / "configs"), version_base="1.3"):
-        return compose("throughput", overrides=list(overrides))
+from tests.helpers import compose_config
 
 
 def test_the_forward_count_grows_with_the_grid_as_the_convolutions_do():
-    small, large = (forward_flops(_config(f"grid={g}"), np.zeros((1, g, g, g), np.float32))
+    small, large = (forward_flops(compose_config("throughput", f"grid={g}"),
+                                  np.zeros((1, g, g, g), np.float32))
                     for g in (20, 30))
     # The first layer dominates: its output grows with the grid's volume, (30/20)^3 = 3.4.
     assert 2.5 < large / small < 3.6

@@ -5,7 +5,6 @@ import shutil
 
 import numpy as np
 import pytest
-from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
 from model import checkpoint as ckpt
@@ -13,13 +12,12 @@ from model import training
 from model.metrics import score
 from model.training import augment, make_optimizer, train_and_evaluate
 from shapes import CLASSES, InputError
-from tests.helpers import REPO
+from tests.helpers import compose_config
 
 
 def smoke_config(tmp_path, *overrides) -> dict:
-    with initialize_config_dir(str(REPO / "configs"), version_base="1.3"):
-        config = compose("train", overrides=["experiment=smoke", f"data.cache={tmp_path}/cache",
-                                             *overrides])
+    config = compose_config("train", "experiment=smoke", f"data.cache={tmp_path}/cache",
+                            *overrides)
     return OmegaConf.to_container(config, resolve=True)
 
 

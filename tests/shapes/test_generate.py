@@ -1,21 +1,15 @@
 import numpy as np
 import pytest
 import yaml
-from hydra import compose, initialize_config_dir
 
 from shapes import CLASSES
 from shapes.dataset import DatasetSpec, load_split
 from shapes.generate import summary_table
-from tests.helpers import REPO, run_module
-
-
-def _compose(*overrides):
-    with initialize_config_dir(str(REPO / "configs"), version_base="1.3"):
-        return compose("generate", overrides=list(overrides))
+from tests.helpers import compose_config, run_module
 
 
 def test_the_default_config_is_the_thesis_dataset():
-    spec = DatasetSpec.from_config(_compose())
+    spec = DatasetSpec.from_config(compose_config("generate"))
     assert spec.splits == {"train": 3000, "val": 800, "test": 300}
     assert spec.proportions == {"cube": 8, "cylinder": 8, "cone": 4, "sphere": 6}
     # The YAML files and the dataclass defaults say the same, so the Python API matches the CLI.
@@ -23,15 +17,18 @@ def test_the_default_config_is_the_thesis_dataset():
 
 
 def test_overrides_choose_seed_sizes_and_proportions():
-    spec = DatasetSpec.from_config(_compose("seed=1", "splits.train=6000", "proportions=uniform"))
+    spec = DatasetSpec.from_config(compose_config("generate", "seed=1", "splits.train=6000",
+                                                  "proportions=uniform"))
     assert (spec.seed, spec.splits["train"]) == (1, 6000)
     assert spec.proportions == dict.fromkeys(CLASSES, 1)
-    custom = DatasetSpec.from_config(_compose("proportions.cone=10", "proportions.sphere=0"))
+    custom = DatasetSpec.from_config(compose_config("generate", "proportions.cone=10",
+                                                    "proportions.sphere=0"))
     assert custom.proportions == {"cube": 8, "cylinder": 8, "cone": 10, "sphere": 0}
 
 
 def test_the_open_set_proportions_add_other_and_families_are_chosen():
-    spec = DatasetSpec.from_config(_compose("proportions=open_set", "negatives=[torus,bowl]"))
+    spec = DatasetSpec.from_config(compose_config("generate", "proportions=open_set",
+                                                  "negatives=[torus,bowl]"))
     assert spec.proportions == {"cube": 8, "cylinder": 8, "cone": 4, "sphere": 6, "other": 6}
     assert spec.negatives == ("torus", "bowl") and spec.classes == (*CLASSES, "other")
 
