@@ -10,7 +10,7 @@ batch: 64
 grid: ${voxel.size}   # the voxelizer's default grid (configs/voxel/default.yaml)
 steps: 10      # timed steps
 warmup: 2      # untimed steps first (the first compiles)
-conv: auto     # auto | fast | folded | native
+conv: auto     # auto | fast | bf16 | folded | native
 
 hydra:
   run:

@@ -8,7 +8,7 @@ defaults:
   - study: null          # with -m: a named sweep (configs/study/)
 
 seed: 0
-conv: auto            # 3D layers: auto (fast kernels on the CPU, XLA's elsewhere) | fast | folded | native
+conv: auto            # 3D layers: auto (fast kernels on the CPU, XLA's elsewhere) | fast | bf16 | folded | native
 
 data:
   dir: null           # a folder written by shapes.generate; null: the dataset above, cached

@@ -5,9 +5,11 @@ of the input into channels, so each 3D convolution becomes one 2D convolution, f
 backend is several times faster. The fast form adds CPU kernels (model.cpu_kernels), faster still:
 the first layer (a sparse grid) with its ReLU and max pooling as one kernel, the dense layers and
 their gradients, and max pooling with a plain scatter for a gradient instead of XLA's
-select-and-scatter. Each convolution has `lax.conv_general_dilated`'s signature, so it plugs into
-`flax.nnx.Conv(conv_general_dilated=...)`; each pooling has `max_pool(x, size)`'s;
-`conv_relu_pool(x, kernel, bias, size)` is the three in a row.
+select-and-scatter. The bf16 form is the fast one with the dense layers in bfloat16 (on CPUs
+with AVX512-BF16, twice float32's multiply-adds a cycle). Each convolution has
+`lax.conv_general_dilated`'s signature, so it plugs into `flax.nnx.Conv(conv_general_dilated=...)`;
+each pooling has `max_pool(x, size)`'s; `conv_relu_pool(x, kernel, bias, size)` is the three in a
+row.
 """
 
 import functools
@@ -72,6 +74,25 @@ def fast_conv_general_dilated(lhs, rhs, window_strides, padding, lhs_dilation=No
     Falls back to the folded form for what it does not handle (see there), for non-float32
     inputs, and where the kernels cannot be built.
     """
+    return _kernel_conv(lhs, rhs, window_strides, padding, lhs_dilation, rhs_dilation,
+                        dimension_numbers, feature_group_count, precision,
+                        preferred_element_type, out_sharding, bfloat16=False)
+
+
+def bf16_conv_general_dilated(lhs, rhs, window_strides, padding, lhs_dilation=None,
+                              rhs_dilation=None, dimension_numbers=None, feature_group_count=1,
+                              precision=None, preferred_element_type=None, out_sharding=None):
+    """`fast_conv_general_dilated` with the dense layers and their gradients in bfloat16
+    (AVX512-BF16): their inputs, kernels and gradients rounded to bfloat16, their sums float32.
+    The sparse first layer's inputs are 0 and 1, exact in either; it stays float32."""
+    return _kernel_conv(lhs, rhs, window_strides, padding, lhs_dilation, rhs_dilation,
+                        dimension_numbers, feature_group_count, precision,
+                        preferred_element_type, out_sharding, bfloat16=True)
+
+
+def _kernel_conv(lhs, rhs, window_strides, padding, lhs_dilation, rhs_dilation,
+                 dimension_numbers, feature_group_count, precision, preferred_element_type,
+                 out_sharding, bfloat16: bool):
     plain = _is_plain_3d(lhs, rhs, lhs_dilation, rhs_dilation, dimension_numbers,
                          feature_group_count, out_sharding)
     if not (plain and lhs.dtype == rhs.dtype == jax.numpy.float32 and cpu_kernels.available()):
@@ -81,36 +102,36 @@ def fast_conv_general_dilated(lhs, rhs, window_strides, padding, lhs_dilation=No
             feature_group_count=feature_group_count, precision=precision,
             preferred_element_type=preferred_element_type, out_sharding=out_sharding)
     pads = _pads(lhs, rhs, window_strides, padding)
-    return _fast(lhs, rhs, tuple(window_strides), tuple(tuple(p) for p in pads))
+    return _fast(lhs, rhs, tuple(window_strides), tuple(tuple(p) for p in pads), bfloat16)
 
 
-@functools.partial(jax.custom_vjp, nondiff_argnums=(2, 3))
-def _fast(x, kernel, strides, padding):
+@functools.partial(jax.custom_vjp, nondiff_argnums=(2, 3, 4))
+def _fast(x, kernel, strides, padding, bfloat16):
     if x.shape[-1] == 1:  # the raw occupancy grid: mostly zeros
         return cpu_kernels.sparse_forward(x, kernel, strides, padding)
     if all(s == 1 for s in strides):
-        return cpu_kernels.dense_forward(x, kernel, padding)
+        return cpu_kernels.dense_forward(x, kernel, padding, bfloat16)
     return _folded(x, kernel, strides, padding)
 
 
-def _fast_forward(x, kernel, strides, padding):
-    return _fast(x, kernel, strides, padding), (x, kernel)
+def _fast_forward(x, kernel, strides, padding, bfloat16):
+    return _fast(x, kernel, strides, padding, bfloat16), (x, kernel)
 
 
-def _fast_backward(strides, padding, residuals, dy):
+def _fast_backward(strides, padding, bfloat16, residuals, dy):
     x, kernel = residuals
     # The input's gradient, a transposed convolution, is dead code (dropped) when x is data.
     transposed = tuple((k - 1 - low, k - 1 - high)
                        for k, (low, high) in zip(kernel.shape[:3], padding, strict=True))
     if all(s == 1 for s in strides) and min(min(p) for p in transposed) >= 0:
         flipped = kernel[::-1, ::-1, ::-1].transpose(0, 1, 2, 4, 3)
-        dx = cpu_kernels.dense_forward(dy, flipped, transposed)
+        dx = cpu_kernels.dense_forward(dy, flipped, transposed, bfloat16)
     else:
         dx = jax.vjp(lambda v: _folded(v, kernel, strides, padding), x)[1](dy)[0]
     if x.shape[-1] == 1:
         dkernel = cpu_kernels.sparse_kernel_gradient(x, dy, kernel.shape, strides, padding)
     elif all(s == 1 for s in strides):
-        dkernel = cpu_kernels.dense_kernel_gradient(x, dy, padding)
+        dkernel = cpu_kernels.dense_kernel_gradient(x, dy, padding, bfloat16)
     else:
         dkernel = jax.vjp(lambda k: _folded(x, k, strides, padding), kernel)[1](dy)[0]
     return dx, dkernel
@@ -174,19 +195,26 @@ def composed_conv_relu_pool(conv: Callable, max_pool: Callable) -> Callable:
     return conv_relu_pool
 
 
-_fast_composed = composed_conv_relu_pool(fast_conv_general_dilated, fast_max_pool)
 _folded_composed = composed_conv_relu_pool(folded_conv_general_dilated, xla_max_pool)
 
 
-def fast_conv_relu_pool(x, kernel, bias, size: int):
-    """`composed_conv_relu_pool` of the fast layers, one CPU kernel where x has one channel (the
-    raw grid): the convolution's full-size output is never stored."""
-    if not (x.ndim == 5 and x.shape[-1] == 1 and kernel.ndim == 5 and bias.ndim == 1
-            and x.dtype == kernel.dtype == bias.dtype == jax.numpy.float32
-            and cpu_kernels.available()):
-        return _fast_composed(x, kernel, bias, size)
-    padding = lax.padtype_to_pads(x.shape[1:4], kernel.shape[:3], (1, 1, 1), "SAME")
-    return _fused(x, kernel, bias, size, tuple(tuple(p) for p in padding))
+def kernel_conv_relu_pool(conv: Callable) -> Callable:
+    """`composed_conv_relu_pool` of `conv` and `fast_max_pool`, one CPU kernel where x has one
+    channel (the raw grid): the convolution's full-size output is never stored."""
+    composed = composed_conv_relu_pool(conv, fast_max_pool)
+
+    def conv_relu_pool(x, kernel, bias, size: int):
+        if not (x.ndim == 5 and x.shape[-1] == 1 and kernel.ndim == 5 and bias.ndim == 1
+                and x.dtype == kernel.dtype == bias.dtype == jax.numpy.float32
+                and cpu_kernels.available()):
+            return composed(x, kernel, bias, size)
+        padding = lax.padtype_to_pads(x.shape[1:4], kernel.shape[:3], (1, 1, 1), "SAME")
+        return _fused(x, kernel, bias, size, tuple(tuple(p) for p in padding))
+    return conv_relu_pool
+
+
+fast_conv_relu_pool = kernel_conv_relu_pool(fast_conv_general_dilated)
+bf16_conv_relu_pool = kernel_conv_relu_pool(bf16_conv_general_dilated)
 
 
 @functools.partial(jax.custom_vjp, nondiff_argnums=(3, 4))
@@ -225,6 +253,7 @@ IMPLEMENTATIONS: dict[str, Ops] = {
                   composed_conv_relu_pool(lax.conv_general_dilated, xla_max_pool)),
     "folded": Ops(folded_conv_general_dilated, xla_max_pool, _folded_composed),
     "fast": Ops(fast_conv_general_dilated, fast_max_pool, fast_conv_relu_pool),
+    "bf16": Ops(bf16_conv_general_dilated, fast_max_pool, bf16_conv_relu_pool),
 }
 
 
@@ -235,4 +264,10 @@ def implementation(name: str = "auto") -> Ops:
     if name not in IMPLEMENTATIONS:
         known = ", ".join(["auto", *IMPLEMENTATIONS])
         raise InputError(f"unknown convolution {name!r} (known: {known})")
+    if name == "bf16" and jax.default_backend() != "cpu":
+        raise InputError(f"conv=bf16 runs CPU kernels, not on {jax.default_backend()}: use "
+                         "conv=auto")
+    if name == "bf16" and not cpu_kernels.bfloat16_available():
+        raise InputError("conv=bf16 needs a CPU with AVX512-BF16 (this one has none): use "
+                         "conv=fast")
     return IMPLEMENTATIONS[name]

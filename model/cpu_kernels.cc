@@ -22,6 +22,10 @@
 // Kernel gradients are summed per sample, then over the samples in order, so that they do not
 // depend on how the threads shared the work.
 //
+// The dense kernels in bfloat16 (DenseConvForwardBf16, DenseConvKernelGradientBf16), built only
+// where the compiler targets AVX512-BF16: the same blocks on bfloat16 pairs, each multiplied into
+// float sums by one vdpbf16ps (see Bfloat16Pairs); the caller packs the pairs.
+//
 // Max pooling (MaxPoolForward, MaxPoolBackward) over non-overlapping windows that tile the input:
 // the forward pass records which element of each window was the first largest, the backward pass
 // sends each gradient there, as XLA's select-and-scatter does.
@@ -34,10 +38,14 @@
 // never goes to memory. It records each window's
 // first largest (as MaxPoolForward does), or -1 where ReLU makes the window's gradient zero. The
 // backward pass takes the kernel's and the bias' gradients from those positions alone.
-#include <cstdint>
+#include <immintrin.h>
+
 #include <algorithm>
+#include <array>
+#include <cstdint>
 #include <cstring>
 #include <limits>
+#include <utility>
 #include <vector>
 
 #include "xla/ffi/api/ffi.h"
@@ -158,67 +166,149 @@ ffi::Error KernelGradient(ffi::Buffer<ffi::F32> x, ffi::Buffer<ffi::F32> dy,
   return ffi::Error::Success();
 }
 
-// A block of 16 output channels is kRows native vectors: one with AVX-512, two with AVX2. The
-// accumulators of a block must stay in registers (32 with AVX-512, 16 with AVX2), so the blocks
-// are 8 voxels x 16 channels with AVX-512 and 6 x 16 with AVX2; the kernel gradient's are 8
-// and 6 input channels x 16.
+// The dense kernels' arithmetic, a type with the operations below. Float32: one float input
+// times 16 float weights. With AVX512-BF16, Bfloat16Pairs: two bfloat16 inputs packed in 32 bits
+// (neighbouring input channels in the forward pass, neighbouring voxels along w in the kernel
+// gradient) times 16 such pairs, summed into 16 floats by one instruction (vdpbf16ps), twice the
+// float32 multiply-adds a cycle. In both, Scalar is one packed input and one packed weight, so
+// the layouts index alike, in Scalars; kPack is how many inputs a Scalar holds.
+//
+// A block of 16 output channels is kRows native vectors of floats: one with AVX-512, two with
+// AVX2. The accumulators of a block must stay in registers (32 with AVX-512, 16 with AVX2), so
+// the blocks are kBlock voxels x 16 channels, the kernel gradient's kGradientChannels input
+// channels x 16.
 #ifdef __AVX512F__
-constexpr int kLanes = 16, kBlock = 8, kGradientChannels = 8;
+constexpr int kLanes = 16;
 #else
-constexpr int kLanes = 8, kBlock = 6, kGradientChannels = 6;
+constexpr int kLanes = 8;
 #endif
 constexpr int kRows = 16 / kLanes;
 // Unaligned, and may alias floats: loads and stores through it keep the accumulators' addresses
 // untaken, so that the compiler keeps them in registers.
 typedef float Lanes __attribute__((vector_size(kLanes * sizeof(float)), aligned(4), may_alias));
 
-// V neighbouring output voxels along w, 16 output channels from f0: sums over taps and channels.
-template <int V>
-void DenseBlock(const float* input, const float* weights, float* target, const int64_t* in,
-                const int64_t* taps, int64_t channels, int64_t features, int64_t b, int64_t d,
-                int64_t h, int64_t w0, int64_t f0) {
-  Lanes sums[V][kRows] = {};
+struct Float32 {
+  using Scalar = float;
+  struct Weights { Lanes rows[kRows]; };
+  using Sums = Weights;
+  static constexpr int kPack = 1, kBlock = kLanes == 16 ? 8 : 6;
+  static constexpr int kGradientChannels = kBlock;
+  static Sums Zero() { return {}; }
+  static Weights Load(const float* p) {
+    Weights w;
+#pragma GCC unroll 2
+    for (int r = 0; r < kRows; ++r) w.rows[r] = reinterpret_cast<const Lanes*>(p)[r];
+    return w;
+  }
+  static void Accumulate(Sums& sums, float input, const Weights& w) {
+#pragma GCC unroll 2
+    for (int r = 0; r < kRows; ++r) sums.rows[r] += input * w.rows[r];
+  }
+  static void Store(float* p, const Sums& sums) {
+#pragma GCC unroll 2
+    for (int r = 0; r < kRows; ++r) reinterpret_cast<Lanes*>(p)[r] = sums.rows[r];
+  }
+};
+
+#ifdef __AVX512BF16__
+struct Bfloat16Pairs {
+  using Scalar = uint32_t;
+  using Weights = __m512bh;
+  using Sums = __m512;
+  static constexpr int kPack = 2, kBlock = 10, kGradientChannels = 10;
+  static Sums Zero() { return _mm512_setzero_ps(); }
+  static Weights Load(const uint32_t* p) { return (__m512bh)_mm512_loadu_si512(p); }
+  static void Accumulate(Sums& sums, uint32_t input, const Weights& w) {
+    sums = _mm512_dpbf16_ps(sums, (__m512bh)_mm512_set1_epi32(static_cast<int>(input)), w);
+  }
+  static void Store(float* p, const Sums& sums) { _mm512_storeu_ps(p, sums); }
+};
+#endif
+
+// V neighbouring output voxels along w, 16 output channels from f0: sums over taps and channels
+// (channels in Scalars).
+template <typename A, int V>
+void DenseBlock(const typename A::Scalar* input, const typename A::Scalar* weights,
+                float* target, const int64_t* in, const int64_t* taps, int64_t channels,
+                int64_t features, int64_t b, int64_t d, int64_t h, int64_t w0, int64_t f0) {
+  typename A::Sums sums[V];
+#pragma GCC unroll 16
+  for (int n = 0; n < V; ++n) sums[n] = A::Zero();
   for (int64_t i = 0; i < taps[0]; ++i)
     for (int64_t j = 0; j < taps[1]; ++j)
       for (int64_t k = 0; k < taps[2]; ++k) {
-        const float* v = input + (((b * in[1] + d + i) * in[2] + h + j) * in[3] + w0 + k) *
-                                     channels;
-        const float* wt = weights + ((i * taps[1] + j) * taps[2] + k) * channels * features + f0;
+        const auto* v = input + (((b * in[1] + d + i) * in[2] + h + j) * in[3] + w0 + k) *
+                                    channels;
+        const auto* wt = weights + ((i * taps[1] + j) * taps[2] + k) * channels * features + f0;
         for (int64_t c = 0; c < channels; ++c, wt += features) {
-          Lanes lanes[kRows];
-#pragma GCC unroll 2
-          for (int r = 0; r < kRows; ++r) lanes[r] = reinterpret_cast<const Lanes*>(wt)[r];
-#pragma GCC unroll 8
-          for (int n = 0; n < V; ++n)
-#pragma GCC unroll 2
-            for (int r = 0; r < kRows; ++r) sums[n][r] += v[n * channels + c] * lanes[r];
+          const typename A::Weights lanes = A::Load(wt);
+#pragma GCC unroll 16
+          for (int n = 0; n < V; ++n) A::Accumulate(sums[n], v[n * channels + c], lanes);
         }
       }
-#pragma GCC unroll 8
-  for (int n = 0; n < V; ++n)
-#pragma GCC unroll 2
-    for (int r = 0; r < kRows; ++r) reinterpret_cast<Lanes*>(target + n * features)[r] = sums[n][r];
+#pragma GCC unroll 16
+  for (int n = 0; n < V; ++n) A::Store(target + n * features, sums[n]);
 }
 
-using BlockFunction = void (*)(const float*, const float*, float*, const int64_t*,
-                               const int64_t*, int64_t, int64_t, int64_t, int64_t, int64_t,
-                               int64_t, int64_t);
-constexpr BlockFunction kBlocks[] = {nullptr,       DenseBlock<1>, DenseBlock<2>,
-                                     DenseBlock<3>, DenseBlock<4>, DenseBlock<5>,
-                                     DenseBlock<6>, DenseBlock<7>, DenseBlock<8>};
-static_assert(kBlock < sizeof(kBlocks) / sizeof(kBlocks[0]));
+// The kernel gradient of C input channels from c0 x 16 output channels from f0, at tap (i, j, k),
+// summed over the output voxels of sample b (along w, in Scalars of dy).
+template <typename A, int C>
+void GradientBlock(const typename A::Scalar* input, const typename A::Scalar* grad,
+                   float* target, const int64_t* in, const int64_t* out, int64_t b, int64_t i,
+                   int64_t j, int64_t k, int64_t c0, int64_t f0) {
+  const int64_t channels = in[4], features = out[4];
+  typename A::Sums sums[C];
+#pragma GCC unroll 16
+  for (int c = 0; c < C; ++c) sums[c] = A::Zero();
+  for (int64_t d = 0; d < out[1]; ++d)
+    for (int64_t h = 0; h < out[2]; ++h) {
+      const auto* g = grad + (((b * out[1] + d) * out[2] + h) * out[3]) * features + f0;
+      const auto* v = input + (((b * in[1] + d + i) * in[2] + h + j) * in[3] + k) * channels +
+                      c0;
+      for (int64_t w = 0; w < out[3]; ++w, g += features, v += A::kPack * channels) {
+        const typename A::Weights lanes = A::Load(g);
+#pragma GCC unroll 16
+        for (int c = 0; c < C; ++c) A::Accumulate(sums[c], v[c], lanes);
+      }
+    }
+#pragma GCC unroll 16
+  for (int c = 0; c < C; ++c) A::Store(target + c * features, sums[c]);
+}
 
-ffi::Error DenseForward(ffi::Buffer<ffi::F32> x, ffi::Buffer<ffi::F32> kernel,
-                        ffi::ResultBuffer<ffi::F32> y) {
-  const auto in_span = x.dimensions(), taps_span = kernel.dimensions(), out = y->dimensions();
+// Block functions by width: kBlocks<A, DenseBlock-like>[n] handles n (1 to kMax) voxels or
+// channels.
+template <typename A>
+using BlockFunction = void (*)(const typename A::Scalar*, const typename A::Scalar*, float*,
+                               const int64_t*, const int64_t*, int64_t, int64_t, int64_t,
+                               int64_t, int64_t, int64_t, int64_t);
+template <typename A>
+using GradientFunction = void (*)(const typename A::Scalar*, const typename A::Scalar*, float*,
+                                  const int64_t*, const int64_t*, int64_t, int64_t, int64_t,
+                                  int64_t, int64_t, int64_t);
+
+template <typename A, size_t... N>
+constexpr std::array<BlockFunction<A>, sizeof...(N) + 1> DenseBlocks(std::index_sequence<N...>) {
+  return {nullptr, &DenseBlock<A, N + 1>...};
+}
+template <typename A, size_t... N>
+constexpr std::array<GradientFunction<A>, sizeof...(N) + 1> GradientBlocks(
+    std::index_sequence<N...>) {
+  return {nullptr, &GradientBlock<A, N + 1>...};
+}
+
+// y = x * kernel, x padded spatially, in Scalars: x (B, D, H, W, C / kPack), kernel
+// (kd, kh, kw, C / kPack, F), y (B, D', H', W', F) floats, F a multiple of 16.
+template <typename A>
+void DenseForward(const typename A::Scalar* input, ffi::Span<const int64_t> in_span,
+                  const typename A::Scalar* weights, ffi::Span<const int64_t> taps_span,
+                  float* result, ffi::Span<const int64_t> out) {
+  static constexpr auto blocks_by_width =
+      DenseBlocks<A>(std::make_index_sequence<A::kBlock>());
   const int64_t in[4] = {in_span[0], in_span[1], in_span[2], in_span[3]};
   const int64_t taps[3] = {taps_span[0], taps_span[1], taps_span[2]};
   const int64_t batch = in[0], channels = in_span[4], features = out[4];
   // Blocks of equal width (kBlock 8): 10 -> 5 + 5, 30 -> 8 + 8 + 7 + 7.
-  const int64_t blocks = (out[3] + kBlock - 1) / kBlock;
-  const float* input = x.typed_data();
-  const float* weights = kernel.typed_data();
-  float* result = y->typed_data();
+  const int64_t blocks = (out[3] + A::kBlock - 1) / A::kBlock;
 #pragma omp parallel for collapse(2) schedule(dynamic, 4)
   for (int64_t b = 0; b < batch; ++b)
     for (int64_t d = 0; d < out[1]; ++d)
@@ -226,75 +316,76 @@ ffi::Error DenseForward(ffi::Buffer<ffi::F32> x, ffi::Buffer<ffi::F32> kernel,
         for (int64_t block = 0, w0 = 0; block < blocks; ++block) {
           const int64_t width = (out[3] - w0) / (blocks - block);
           for (int64_t f0 = 0; f0 < features; f0 += 16)
-            kBlocks[width](input, weights,
-                           result + (((b * out[1] + d) * out[2] + h) * out[3] + w0) * features +
-                               f0,
-                           in, taps, channels, features, b, d, h, w0, f0);
+            blocks_by_width[width](
+                input, weights,
+                result + (((b * out[1] + d) * out[2] + h) * out[3] + w0) * features + f0, in,
+                taps, channels, features, b, d, h, w0, f0);
           w0 += width;
         }
-  return ffi::Error::Success();
 }
 
-// The kernel gradient of C input channels from c0 x 16 output channels from f0, at tap (i, j, k),
-// summed over the output voxels of sample b.
-template <int C>
-void GradientBlock(const float* input, const float* grad, float* target,
-                   ffi::Span<const int64_t> in, ffi::Span<const int64_t> out, int64_t b,
-                   int64_t i, int64_t j, int64_t k, int64_t c0, int64_t f0) {
-  const int64_t channels = in[4], features = out[4];
-  Lanes sums[C][kRows] = {};
-  for (int64_t d = 0; d < out[1]; ++d)
-    for (int64_t h = 0; h < out[2]; ++h) {
-      const float* g = grad + (((b * out[1] + d) * out[2] + h) * out[3]) * features + f0;
-      const float* v = input + (((b * in[1] + d + i) * in[2] + h + j) * in[3] + k) * channels +
-                       c0;
-      for (int64_t w = 0; w < out[3]; ++w, g += features, v += channels) {
-        Lanes lanes[kRows];
-#pragma GCC unroll 2
-        for (int r = 0; r < kRows; ++r) lanes[r] = reinterpret_cast<const Lanes*>(g)[r];
-#pragma GCC unroll 8
-        for (int c = 0; c < C; ++c)
-#pragma GCC unroll 2
-          for (int r = 0; r < kRows; ++r) sums[c][r] += v[c] * lanes[r];
-      }
-    }
-#pragma GCC unroll 8
-  for (int c = 0; c < C; ++c)
-#pragma GCC unroll 2
-    for (int r = 0; r < kRows; ++r) reinterpret_cast<Lanes*>(target + c * features)[r] = sums[c][r];
-}
-
-using GradientFunction = void (*)(const float*, const float*, float*, ffi::Span<const int64_t>,
-                                  ffi::Span<const int64_t>, int64_t, int64_t, int64_t, int64_t,
-                                  int64_t, int64_t);
-constexpr GradientFunction kGradientBlocks[] = {
-    nullptr,          GradientBlock<1>, GradientBlock<2>, GradientBlock<3>, GradientBlock<4>,
-    GradientBlock<5>, GradientBlock<6>, GradientBlock<7>, GradientBlock<8>};
-static_assert(kGradientChannels < sizeof(kGradientBlocks) / sizeof(kGradientBlocks[0]));
-
-ffi::Error DenseKernelGradient(ffi::Buffer<ffi::F32> x, ffi::Buffer<ffi::F32> dy,
-                               ffi::ResultBuffer<ffi::F32> dkernel) {
-  const auto in = x.dimensions(), out = dy.dimensions(), taps = dkernel->dimensions();
+// The kernel gradient (taps, C, F) floats of x (B, D, H, W, C) and dy (B, D', H', W'', F) in
+// Scalars, x padded spatially; the taps are x's spatial shape less dy's plus 1, along w in
+// inputs (W'' x kPack of them).
+template <typename A>
+void DenseKernelGradient(const typename A::Scalar* input, ffi::Span<const int64_t> in_span,
+                         const typename A::Scalar* grad, ffi::Span<const int64_t> out_span,
+                         float* result, ffi::Span<const int64_t> taps) {
+  static constexpr auto blocks_by_width =
+      GradientBlocks<A>(std::make_index_sequence<A::kGradientChannels>());
+  const int64_t in[5] = {in_span[0], in_span[1], in_span[2], in_span[3], in_span[4]};
+  const int64_t out[5] = {out_span[0], out_span[1], out_span[2], out_span[3], out_span[4]};
   const int64_t batch = in[0], channels = in[4], features = out[4];
   const int64_t size = taps[0] * taps[1] * taps[2] * channels * features;
-  const float* input = x.typed_data();
-  const float* grad = dy.typed_data();
   std::vector<float> partial(batch * size, 0.0f);
 #pragma omp parallel for schedule(dynamic, 1)
   for (int64_t b = 0; b < batch; ++b)
     for (int64_t i = 0; i < taps[0]; ++i)
       for (int64_t j = 0; j < taps[1]; ++j)
         for (int64_t k = 0; k < taps[2]; ++k)
-          for (int64_t c0 = 0; c0 < channels; c0 += kGradientChannels)
+          for (int64_t c0 = 0; c0 < channels; c0 += A::kGradientChannels)
             for (int64_t f0 = 0; f0 < features; f0 += 16)
-              kGradientBlocks[std::min<int64_t>(kGradientChannels, channels - c0)](
+              blocks_by_width[std::min<int64_t>(A::kGradientChannels, channels - c0)](
                   input, grad,
                   partial.data() + b * size +
                       (((i * taps[1] + j) * taps[2] + k) * channels + c0) * features + f0,
                   in, out, b, i, j, k, c0, f0);
-  SumSamples(partial.data(), batch, size, dkernel->typed_data());
+  SumSamples(partial.data(), batch, size, result);
+}
+
+ffi::Error DenseForwardF32(ffi::Buffer<ffi::F32> x, ffi::Buffer<ffi::F32> kernel,
+                           ffi::ResultBuffer<ffi::F32> y) {
+  DenseForward<Float32>(x.typed_data(), x.dimensions(), kernel.typed_data(),
+                        kernel.dimensions(), y->typed_data(), y->dimensions());
   return ffi::Error::Success();
 }
+
+ffi::Error DenseKernelGradientF32(ffi::Buffer<ffi::F32> x, ffi::Buffer<ffi::F32> dy,
+                                  ffi::ResultBuffer<ffi::F32> dkernel) {
+  DenseKernelGradient<Float32>(x.typed_data(), x.dimensions(), dy.typed_data(),
+                               dy.dimensions(), dkernel->typed_data(), dkernel->dimensions());
+  return ffi::Error::Success();
+}
+
+#ifdef __AVX512BF16__
+// The same in bfloat16 pairs (uint32): the forward pass's x and kernel pair neighbouring input
+// channels; the kernel gradient's x pairs each voxel with its neighbour along w (W inputs, one
+// more in x), dy the output voxels 2m and 2m + 1.
+ffi::Error DenseForwardBf16(ffi::Buffer<ffi::U32> x, ffi::Buffer<ffi::U32> kernel,
+                            ffi::ResultBuffer<ffi::F32> y) {
+  DenseForward<Bfloat16Pairs>(x.typed_data(), x.dimensions(), kernel.typed_data(),
+                              kernel.dimensions(), y->typed_data(), y->dimensions());
+  return ffi::Error::Success();
+}
+
+ffi::Error DenseKernelGradientBf16(ffi::Buffer<ffi::U32> x, ffi::Buffer<ffi::U32> dy,
+                                   ffi::ResultBuffer<ffi::F32> dkernel) {
+  DenseKernelGradient<Bfloat16Pairs>(x.typed_data(), x.dimensions(), dy.typed_data(),
+                                     dy.dimensions(), dkernel->typed_data(),
+                                     dkernel->dimensions());
+  return ffi::Error::Success();
+}
+#endif
 
 ffi::Error MaxPoolForward(ffi::Buffer<ffi::F32> x, ffi::ResultBuffer<ffi::F32> y,
                           ffi::ResultBuffer<ffi::S32> argmax) {
@@ -524,7 +615,7 @@ XLA_FFI_DEFINE_HANDLER_SYMBOL(SparseConvKernelGradient, KernelGradient,
                                   .Arg<ffi::Buffer<ffi::F32>>()
                                   .Ret<ffi::Buffer<ffi::F32>>() VOXGRASP_ATTRS);
 
-XLA_FFI_DEFINE_HANDLER_SYMBOL(DenseConvKernelGradient, DenseKernelGradient,
+XLA_FFI_DEFINE_HANDLER_SYMBOL(DenseConvKernelGradient, DenseKernelGradientF32,
                               ffi::Ffi::Bind()
                                   .Arg<ffi::Buffer<ffi::F32>>()
                                   .Arg<ffi::Buffer<ffi::F32>>()
@@ -542,11 +633,25 @@ XLA_FFI_DEFINE_HANDLER_SYMBOL(MaxPool3dBackward, MaxPoolBackward,
                                   .Arg<ffi::Buffer<ffi::S32>>()
                                   .Ret<ffi::Buffer<ffi::F32>>());
 
-XLA_FFI_DEFINE_HANDLER_SYMBOL(DenseConvForward, DenseForward,
+XLA_FFI_DEFINE_HANDLER_SYMBOL(DenseConvForward, DenseForwardF32,
                               ffi::Ffi::Bind()
                                   .Arg<ffi::Buffer<ffi::F32>>()
                                   .Arg<ffi::Buffer<ffi::F32>>()
                                   .Ret<ffi::Buffer<ffi::F32>>());
+
+#ifdef __AVX512BF16__
+XLA_FFI_DEFINE_HANDLER_SYMBOL(DenseConvForwardBf16, DenseForwardBf16,
+                              ffi::Ffi::Bind()
+                                  .Arg<ffi::Buffer<ffi::U32>>()
+                                  .Arg<ffi::Buffer<ffi::U32>>()
+                                  .Ret<ffi::Buffer<ffi::F32>>());
+
+XLA_FFI_DEFINE_HANDLER_SYMBOL(DenseConvKernelGradientBf16, DenseKernelGradientBf16,
+                              ffi::Ffi::Bind()
+                                  .Arg<ffi::Buffer<ffi::U32>>()
+                                  .Arg<ffi::Buffer<ffi::U32>>()
+                                  .Ret<ffi::Buffer<ffi::F32>>());
+#endif
 
 #define VOXGRASP_POOL_ATTRS                                                             \
   .Attr<int64_t>("pd").Attr<int64_t>("ph").Attr<int64_t>("pw").Attr<int64_t>("od")      \

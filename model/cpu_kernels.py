@@ -5,6 +5,8 @@ kernel gradient visit only the nonzero values; followed by ReLU and max pooling,
 one kernel, so that its full-size output never goes to memory. The dense layers' kernels keep a
 block of their output, or of their kernel gradient, in registers. Max pooling's gradient
 (select-and-scatter in XLA) is a plain scatter.
+Where the CPU has AVX512-BF16, the dense kernels also come in bfloat16 (`bfloat16=True`): inputs
+rounded to bfloat16 and multiplied in pairs into float32 sums, twice float32's rate.
 The library is compiled with the system's C++ compiler against the XLA FFI headers that jaxlib
 ships, once per source, compiler and machine, into $VOXGRASP_CACHE (default ~/.cache/voxgrasp).
 `available()` is false where that fails.
@@ -38,6 +40,8 @@ TARGETS = {"sparse_forward": "SparseConvForward",
            "max_pool_backward": "MaxPool3dBackward",
            "sparse_conv_relu_pool": "SparseConvReluPool",
            "sparse_conv_relu_pool_gradient": "SparseConvReluPoolGradient"}
+BFLOAT16_TARGETS = {"dense_forward_bf16": "DenseConvForwardBf16",
+                    "dense_kernel_gradient_bf16": "DenseConvKernelGradientBf16"}
 
 
 def cache_dir() -> Path:
@@ -69,18 +73,33 @@ def build() -> Path:
 
 
 @functools.cache
-def available() -> bool:
-    """Whether the kernel is built and registered with XLA (warns once if it cannot be)."""
+def registered() -> frozenset[str]:
+    """The targets built and registered with XLA: none, with a warning (once), where the build
+    fails; the bfloat16 ones only where the compiler targets AVX512-BF16."""
     try:
         library = ctypes.CDLL(str(build()))
     except OSError as error:
         warnings.warn(f"the CPU convolution kernels are unavailable ({error}); "
                       "falling back to the folded convolution", stacklevel=2)
-        return False
-    for name, symbol in TARGETS.items():
-        jax.ffi.register_ffi_target(f"voxgrasp_{name}",
-                                    jax.ffi.pycapsule(getattr(library, symbol)), platform="cpu")
-    return True
+        return frozenset()
+    names = []
+    for name, symbol in {**TARGETS, **BFLOAT16_TARGETS}.items():
+        if name in TARGETS or hasattr(library, symbol):
+            jax.ffi.register_ffi_target(f"voxgrasp_{name}",
+                                        jax.ffi.pycapsule(getattr(library, symbol)),
+                                        platform="cpu")
+            names.append(name)
+    return frozenset(names)
+
+
+def available() -> bool:
+    """Whether the kernels are built and registered with XLA."""
+    return set(TARGETS) <= registered()
+
+
+def bfloat16_available() -> bool:
+    """Whether the dense kernels' bfloat16 forms are too: built for a CPU with AVX512-BF16."""
+    return set(BFLOAT16_TARGETS) <= registered()
 
 
 def _cpu_flags() -> str:
@@ -101,7 +120,8 @@ def _require(condition: bool, target: str, argument: str, expected, actual) -> N
 
 
 def _check_array(target: str, name: str, array, dtype=jnp.float32) -> None:
-    """Every buffer the kernels take is 5D (NDHWC or DHWIO), and all but argmax are float32."""
+    """Every buffer the kernels take is 5D (NDHWC or DHWIO), float32 but for argmax (int32) and
+    the bfloat16 pairs (uint32)."""
     _require(array.ndim == 5, target, f"{name}.ndim", 5, array.ndim)
     _require(array.dtype == dtype, target, f"{name}.dtype", jnp.dtype(dtype).name, array.dtype)
 
@@ -167,50 +187,95 @@ def sparse_kernel_gradient(x, dy, kernel_shape, strides, padding):
         x, dy, **_attributes(strides, padding))
 
 
-def dense_forward(x, kernel, padding):
-    """A stride-1 3D convolution (NDHWC x DHWIO, float32, explicit non-negative padding)."""
+def dense_forward(x, kernel, padding, bfloat16: bool = False):
+    """A stride-1 3D convolution (NDHWC x DHWIO, float32, explicit non-negative padding).
+
+    With `bfloat16` (where `bfloat16_available()`), x and the kernel are rounded to bfloat16 and
+    multiplied in pairs of input channels, their sums float32.
+    """
     features = kernel.shape[4]
     x = jnp.pad(x, ((0, 0), *padding, (0, 0)))
     kernel = jnp.pad(kernel, ((0, 0),) * 4 + ((0, -features % 16),))
+    if bfloat16:
+        odd = ((0, 0),) * 4 + ((0, x.shape[4] % 2),)  # a zero channel makes the pairs whole
+        x, kernel = jnp.pad(x, odd), jnp.pad(kernel, (*odd[1:], (0, 0)))
+        taps, channels, padded = kernel.shape[:3], kernel.shape[3], kernel.shape[4]
+        pairs = kernel.reshape(*taps, channels // 2, 2, padded).transpose(0, 1, 2, 3, 5, 4)
+        x_pairs = x.reshape(*x.shape[:4], -1, 2)
+        return dense_forward_aligned(_bfloat16_pairs(x_pairs), _bfloat16_pairs(pairs),
+                                     bfloat16=True)[..., :features]
     return dense_forward_aligned(x, kernel)[..., :features]
 
 
-def dense_forward_aligned(x, kernel):
-    """`dense_forward` without padding: x padded spatially, kernel.shape[4] a multiple of 16."""
-    _check_array("dense_forward", "x", x)
-    _check_array("dense_forward", "kernel", kernel)
-    _check_in_channels("dense_forward", x, kernel.shape)
-    _check_multiple("dense_forward", "kernel.shape[4]", kernel.shape[4], 16)
+def _bfloat16_pairs(a):
+    """a (..., 2) rounded to bfloat16, each pair packed in a uint32 (...): the first in the low
+    half, as vdpbf16ps pairs them."""
+    return lax.bitcast_convert_type(a.astype(jnp.bfloat16), jnp.uint32)
+
+
+def dense_forward_aligned(x, kernel, bfloat16: bool = False):
+    """`dense_forward` without padding: x padded spatially, kernel.shape[4] a multiple of 16.
+
+    With `bfloat16`, both are in bfloat16 pairs (uint32): x (B, D, H, W, C / 2) and the kernel
+    (kd, kh, kw, C / 2, F) pair neighbouring input channels.
+    """
+    target, dtype = ("dense_forward_bf16", jnp.uint32) if bfloat16 else ("dense_forward",
+                                                                          jnp.float32)
+    _check_array(target, "x", x, dtype)
+    _check_array(target, "kernel", kernel, dtype)
+    _check_in_channels(target, x, kernel.shape)
+    _check_multiple(target, "kernel.shape[4]", kernel.shape[4], 16)
     _require(all(n >= k for n, k in zip(x.shape[1:4], kernel.shape[:3], strict=True)),
-             "dense_forward", "x.shape[1:4]", f"at least the kernel's {kernel.shape[:3]}",
-             x.shape[1:4])
+             target, "x.shape[1:4]", f"at least the kernel's {kernel.shape[:3]}", x.shape[1:4])
     shape = _output_shape(x.shape, kernel.shape, (1, 1, 1), ((0, 0),) * 3)
-    return jax.ffi.ffi_call("voxgrasp_dense_forward",
+    return jax.ffi.ffi_call(f"voxgrasp_{target}",
                             jax.ShapeDtypeStruct(shape, jnp.float32))(x, kernel)
 
 
-def dense_kernel_gradient(x, dy, padding):
-    """The kernel gradient of a stride-1 3D convolution, summed over the batch on the CPU."""
+def dense_kernel_gradient(x, dy, padding, bfloat16: bool = False):
+    """The kernel gradient of a stride-1 3D convolution, summed over the batch on the CPU.
+
+    With `bfloat16`, x and dy are rounded to bfloat16 and multiplied in pairs of neighbouring
+    voxels along w, their sums float32.
+    """
     features = dy.shape[4]
     x = jnp.pad(x, ((0, 0), *padding, (0, 0)))
     dy = jnp.pad(dy, ((0, 0),) * 4 + ((0, -features % 16),))
+    if bfloat16:
+        # dy's voxels pair up along w with a zero voxel after an odd count; x pairs each voxel
+        # with the next one, so it takes one more zero voxel (two after an odd count).
+        odd = dy.shape[3] % 2
+        x = jnp.pad(x, ((0, 0),) * 3 + ((0, 1 + odd), (0, 0)))
+        x_pairs = jnp.stack([x[:, :, :, :-1], x[:, :, :, 1:]], -1)
+        dy = jnp.pad(dy, ((0, 0),) * 3 + ((0, odd), (0, 0)))
+        batch, depth, height, width, channels = dy.shape
+        dy_pairs = dy.reshape(batch, depth, height, width // 2, 2, channels).transpose(
+            0, 1, 2, 3, 5, 4)
+        return dense_kernel_gradient_aligned(_bfloat16_pairs(x_pairs), _bfloat16_pairs(dy_pairs),
+                                             bfloat16=True)[..., :features]
     return dense_kernel_gradient_aligned(x, dy)[..., :features]
 
 
-def dense_kernel_gradient_aligned(x, dy):
+def dense_kernel_gradient_aligned(x, dy, bfloat16: bool = False):
     """`dense_kernel_gradient` without padding: dy.shape[4] a multiple of 16.
 
     x is padded spatially already: the kernel's taps are x's spatial shape less dy's, plus 1.
+    With `bfloat16`, both are in bfloat16 pairs (uint32): x (B, D, H, W, C) pairs each voxel with
+    the next along w, dy (B, D', H', W' / 2, F) the voxels 2m and 2m + 1.
     """
-    _check_array("dense_kernel_gradient", "x", x)
-    _check_array("dense_kernel_gradient", "dy", dy)
-    _require(dy.shape[0] == x.shape[0], "dense_kernel_gradient", "dy.shape[0]",
-             f"x.shape[0] = {x.shape[0]}", dy.shape[0])
-    _check_multiple("dense_kernel_gradient", "dy.shape[4]", dy.shape[4], 16)
-    taps = tuple(n - m + 1 for n, m in zip(x.shape[1:4], dy.shape[1:4], strict=True))
-    _require(all(k >= 1 for k in taps), "dense_kernel_gradient", "dy.shape[1:4]",
-             f"at most x's {x.shape[1:4]}", dy.shape[1:4])
-    return jax.ffi.ffi_call("voxgrasp_dense_kernel_gradient",
+    target, dtype, pack = (("dense_kernel_gradient_bf16", jnp.uint32, 2) if bfloat16 else
+                           ("dense_kernel_gradient", jnp.float32, 1))
+    _check_array(target, "x", x, dtype)
+    _check_array(target, "dy", dy, dtype)
+    _require(dy.shape[0] == x.shape[0], target, "dy.shape[0]", f"x.shape[0] = {x.shape[0]}",
+             dy.shape[0])
+    _check_multiple(target, "dy.shape[4]", dy.shape[4], 16)
+    taps = (x.shape[1] - dy.shape[1] + 1, x.shape[2] - dy.shape[2] + 1,
+            x.shape[3] - pack * dy.shape[3] + 1)
+    _require(all(k >= 1 for k in taps), target, "dy.shape[1:4]",
+             f"at most x's {x.shape[1:4]}" + (" (w in pairs)" if bfloat16 else ""),
+             dy.shape[1:4])
+    return jax.ffi.ffi_call(f"voxgrasp_{target}",
                             jax.ShapeDtypeStruct((*taps, x.shape[4], dy.shape[4]), jnp.float32))(
         x, dy)
 

@@ -10,6 +10,7 @@ from jax import lax
 from model import cpu_kernels
 from model.conv import (
     NDHWC,
+    bf16_conv_general_dilated,
     fast_conv_general_dilated,
     fast_conv_relu_pool,
     fast_max_pool,
@@ -88,6 +89,58 @@ def test_the_fast_form_runs_the_sparse_kernel_on_one_channel_and_the_dense_ones_
                                                           "voxgrasp_dense_kernel_gradient"}
 
 
+needs_bfloat16 = pytest.mark.skipif(not cpu_kernels.bfloat16_available(),
+                                    reason="this CPU has no AVX512-BF16: no bf16 kernels")
+
+
+def _relative_errors(actual, expected):
+    scale = np.abs(np.asarray(expected)).max()
+    return np.abs(np.asarray(actual) - np.asarray(expected)).max() / scale
+
+
+@needs_bfloat16
+@pytest.mark.parametrize(("shape", "kernel", "padding"), [
+    ((2, 10, 10, 10, 10), (5, 5, 5, 10, 30), "SAME"),   # the thesis net's second layer
+    ((2, 7, 6, 5, 3), (3, 3, 3, 3, 5), "SAME"),         # odd channels and widths: zero pairs
+    ((2, 8, 8, 9, 11), (3, 3, 3, 11, 17), ((0, 2), (1, 1), (2, 0))),
+])
+def test_bf16_is_native_to_bfloat16_rounding_forward_and_gradients(shape, kernel, padding):
+    """Inputs rounded to 8 bits of mantissa (2**-9 relative): the sums are within 1 % of the
+    largest output, and not float32's (to 1e-5) either."""
+    rng = np.random.default_rng(6)
+    x = jnp.asarray(rng.normal(size=shape), dtype=jnp.float32)
+    w = jnp.asarray(rng.normal(size=kernel), dtype=jnp.float32)
+    native, other = _both(x, w, (1, 1, 1), padding, bf16_conv_general_dilated)
+    expected, actual = native(x, w), jax.jit(other)(x, w)
+    cotangent = jnp.asarray(rng.normal(size=expected.shape), dtype=jnp.float32)
+    gradients = jax.jit(lambda x, w, c: jax.vjp(other, x, w)[1](c))(x, w, cotangent)
+    for got, want in zip((actual, *gradients),
+                         (expected, *jax.vjp(native, x, w)[1](cotangent)), strict=True):
+        assert got.shape == want.shape
+        assert 1e-5 < _relative_errors(got, want) < 0.01
+
+
+@needs_bfloat16
+def test_bf16_runs_its_kernels_on_the_dense_layers_and_the_float32_one_on_the_raw_grid():
+    def targets(shape, kernel):
+        x, w, b = jnp.zeros(shape), jnp.zeros(kernel), jnp.zeros(kernel[-1])
+        layer = implementation("bf16").conv_relu_pool
+        jaxpr = jax.make_jaxpr(jax.grad(lambda w, b: layer(x, w, b, 2).sum(), (0, 1)))(w, b)
+        return set(re.findall(r"voxgrasp_\w+", str(jaxpr)))
+
+    assert targets((2, 8, 8, 8, 1), (3, 3, 3, 1, 4)) == {
+        "voxgrasp_sparse_conv_relu_pool", "voxgrasp_sparse_conv_relu_pool_gradient"}
+    assert {"voxgrasp_dense_forward_bf16", "voxgrasp_dense_kernel_gradient_bf16"} <= targets(
+        (2, 8, 8, 8, 4), (3, 3, 3, 4, 16))
+
+
+def test_bf16_on_a_cpu_without_avx512_bf16_is_refused_by_name(monkeypatch):
+    monkeypatch.setattr(cpu_kernels, "bfloat16_available", lambda: False)
+    with pytest.raises(InputError, match=re.escape(
+            "conv=bf16 needs a CPU with AVX512-BF16 (this one has none): use conv=fast")):
+        implementation("bf16")
+
+
 def test_fast_gradients_are_bitwise_repeatable():
     """Kernel gradients are summed in a fixed order, whatever the threads did."""
     rng = np.random.default_rng(1)
@@ -111,9 +164,9 @@ def no_compiler(monkeypatch, tmp_path):
     """No C++ compiler and an empty kernel cache; afterwards the kernels are built (found) again."""
     monkeypatch.setenv("CXX", str(tmp_path / "no-such-g++"))
     monkeypatch.setenv("VOXGRASP_CACHE", str(tmp_path / "cache"))
-    cpu_kernels.available.cache_clear()
+    cpu_kernels.registered.cache_clear()
     yield
-    cpu_kernels.available.cache_clear()
+    cpu_kernels.registered.cache_clear()
 
 
 def _conv_then_pool(ops, strides):

@@ -69,6 +69,17 @@ def _registered():
         "dense_kernel_gradient: dy.shape[0] must be x.shape[0] = 2, got 1",
         id="dense_kernel_gradient-batch"),
     pytest.param(
+        lambda: cpu_kernels.dense_forward_aligned(_zeros(1, 6, 6, 6, 2),
+                                                  _zeros(3, 3, 3, 2, 16, dtype=jnp.uint32),
+                                                  bfloat16=True),
+        "dense_forward_bf16: x.dtype must be uint32, got float32", id="dense_forward_bf16-dtype"),
+    pytest.param(
+        lambda: cpu_kernels.dense_kernel_gradient_aligned(
+            _zeros(1, 6, 6, 6, 2, dtype=jnp.uint32), _zeros(1, 4, 4, 4, 16, dtype=jnp.uint32),
+            bfloat16=True),
+        "dense_kernel_gradient_bf16: dy.shape[1:4] must be at most x's (6, 6, 6) (w in pairs), "
+        "got (4, 4, 4)", id="dense_kernel_gradient_bf16-width-in-pairs"),
+    pytest.param(
         lambda: cpu_kernels.max_pool_forward(_zeros(1, 5, 4, 4, 16), (2, 2, 2)),
         "max_pool_forward: window must be 3 sizes dividing x.shape[1:4] = (5, 4, 4), "
         "got (2, 2, 2)", id="max_pool_forward-window-not-tiling"),
