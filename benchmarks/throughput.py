@@ -10,7 +10,7 @@ Before it, the roofline: the model's FLOPs per sample (XLA's count of the dense 
 native convolutions; a training step as three forward passes, the usual estimate), the rate the
 timed training reaches, and that rate as a fraction of the machine's peak, measured (a large
 float32 matrix product, the best dense kernel XLA has here) and nominal (cores x clock x 64: two
-AVX-512 FMA units of 16 floats).
+AVX-512 FMA units of 16 floats; x 32 on AMD's Zen 4, whose AVX-512 runs in 256-bit halves).
 """
 
 import os
@@ -95,8 +95,8 @@ def matmul_peak(size: int = 2048, repeats: int = 10) -> float:
 
 
 def nominal_peak() -> float | None:
-    """Cores x clock x 64 FLOP per cycle (two AVX-512 FMA units), when on a CPU with AVX-512 and
-    a clock in /proc/cpuinfo; else None."""
+    """Cores x clock x `float32_flops_per_cycle`, when on a CPU with AVX-512 and a clock in
+    /proc/cpuinfo; else None."""
     if jax.default_backend() != "cpu":
         return None
     try:
@@ -104,9 +104,22 @@ def nominal_peak() -> float | None:
     except OSError:
         return None
     clocks = [float(line.split(":")[1]) for line in info.splitlines() if line.startswith("cpu MHz")]
-    if "avx512f" not in info or not clocks:
+    per_cycle = float32_flops_per_cycle(info)
+    if per_cycle is None or not clocks:
         return None
-    return len(os.sched_getaffinity(0)) * max(clocks) * 1e6 * 64
+    return len(os.sched_getaffinity(0)) * max(clocks) * 1e6 * per_cycle
+
+
+def float32_flops_per_cycle(cpuinfo: str) -> int | None:
+    """A core's float32 FLOPs a cycle by /proc/cpuinfo, on CPUs with AVX-512: two FMA units of 16
+    floats, 64; AMD's Zen 4 (family 25) splits each AVX-512 instruction into 256-bit halves, 32
+    (measured here: 93 GFLOP/s a core at ~2.9 GHz). None without AVX-512."""
+    if "avx512f" not in cpuinfo:
+        return None
+    fields = dict(line.split(":", 1) for line in cpuinfo.splitlines() if ":" in line)
+    fields = {key.strip(): value.strip() for key, value in fields.items()}
+    zen4 = fields.get("vendor_id") == "AuthenticAMD" and fields.get("cpu family") == "25"
+    return 32 if zen4 else 64
 
 
 if __name__ == "__main__":

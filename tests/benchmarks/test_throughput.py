@@ -1,9 +1,9 @@
-"""benchmarks.throughput's roofline pieces: XLA's FLOP count of a forward pass and the matmul
-peak it is measured against."""
+"""benchmarks.throughput's roofline pieces: XLA's FLOP count of a forward pass and the peaks it
+is measured against."""
 
 import numpy as np
 
-from benchmarks.throughput import forward_flops, matmul_peak
+from benchmarks.throughput import float32_flops_per_cycle, forward_flops, matmul_peak
 from tests.helpers import compose_config
 
 
@@ -18,3 +18,14 @@ def test_the_forward_count_grows_with_the_grid_as_the_convolutions_do():
 
 def test_the_matmul_peak_is_a_rate_of_a_dense_product():
     assert 1e8 < matmul_peak(size=256, repeats=2) < 1e15
+
+
+def _cpuinfo(vendor, family, flags):
+    return (f"processor\t: 0\nvendor_id\t: {vendor}\ncpu family\t: {family}\n"
+            f"cpu MHz\t\t: 2600.000\nflags\t\t: fpu sse2 avx2 fma {flags}\n")
+
+
+def test_the_nominal_peak_counts_zen_4s_avx_512_as_256_bit_halves():
+    assert float32_flops_per_cycle(_cpuinfo("GenuineIntel", 6, "avx512f avx512bw")) == 64
+    assert float32_flops_per_cycle(_cpuinfo("AuthenticAMD", 25, "avx512f avx512_bf16")) == 32
+    assert float32_flops_per_cycle(_cpuinfo("AuthenticAMD", 25, "")) is None   # Zen 3: AVX2
