@@ -275,8 +275,8 @@ void GradientBlock(const typename A::Scalar* input, const typename A::Scalar* gr
   for (int c = 0; c < C; ++c) A::Store(target + c * features, sums[c]);
 }
 
-// Block functions by width: kBlocks<A, DenseBlock-like>[n] handles n (1 to kMax) voxels or
-// channels.
+// Tables of the blocks by width: DenseBlocks<A>(...)[n] is DenseBlock<A, n>, GradientBlocks<A>
+// likewise, for n from 1 to the index sequence's length.
 template <typename A>
 using BlockFunction = void (*)(const typename A::Scalar*, const typename A::Scalar*, float*,
                                const int64_t*, const int64_t*, int64_t, int64_t, int64_t,
@@ -353,38 +353,31 @@ void DenseKernelGradient(const typename A::Scalar* input, ffi::Span<const int64_
   SumSamples(partial.data(), batch, size, result);
 }
 
-ffi::Error DenseForwardF32(ffi::Buffer<ffi::F32> x, ffi::Buffer<ffi::F32> kernel,
-                           ffi::ResultBuffer<ffi::F32> y) {
-  DenseForward<Float32>(x.typed_data(), x.dimensions(), kernel.typed_data(),
-                        kernel.dimensions(), y->typed_data(), y->dimensions());
+// The handlers: float32 buffers for Float32, uint32 (bfloat16 pairs) for Bfloat16Pairs. The
+// bfloat16 forward pass's x and kernel pair neighbouring input channels; its kernel gradient's x
+// pairs each voxel with its neighbour along w (W inputs, one more in x), dy the output voxels 2m
+// and 2m + 1.
+template <typename A, ffi::DataType T>
+ffi::Error DenseForwardHandler(ffi::Buffer<T> x, ffi::Buffer<T> kernel,
+                               ffi::ResultBuffer<ffi::F32> y) {
+  DenseForward<A>(x.typed_data(), x.dimensions(), kernel.typed_data(), kernel.dimensions(),
+                  y->typed_data(), y->dimensions());
   return ffi::Error::Success();
 }
 
-ffi::Error DenseKernelGradientF32(ffi::Buffer<ffi::F32> x, ffi::Buffer<ffi::F32> dy,
-                                  ffi::ResultBuffer<ffi::F32> dkernel) {
-  DenseKernelGradient<Float32>(x.typed_data(), x.dimensions(), dy.typed_data(),
-                               dy.dimensions(), dkernel->typed_data(), dkernel->dimensions());
+template <typename A, ffi::DataType T>
+ffi::Error DenseKernelGradientHandler(ffi::Buffer<T> x, ffi::Buffer<T> dy,
+                                      ffi::ResultBuffer<ffi::F32> dkernel) {
+  DenseKernelGradient<A>(x.typed_data(), x.dimensions(), dy.typed_data(), dy.dimensions(),
+                         dkernel->typed_data(), dkernel->dimensions());
   return ffi::Error::Success();
 }
 
+constexpr auto DenseForwardF32 = DenseForwardHandler<Float32, ffi::F32>;
+constexpr auto DenseKernelGradientF32 = DenseKernelGradientHandler<Float32, ffi::F32>;
 #ifdef __AVX512BF16__
-// The same in bfloat16 pairs (uint32): the forward pass's x and kernel pair neighbouring input
-// channels; the kernel gradient's x pairs each voxel with its neighbour along w (W inputs, one
-// more in x), dy the output voxels 2m and 2m + 1.
-ffi::Error DenseForwardBf16(ffi::Buffer<ffi::U32> x, ffi::Buffer<ffi::U32> kernel,
-                            ffi::ResultBuffer<ffi::F32> y) {
-  DenseForward<Bfloat16Pairs>(x.typed_data(), x.dimensions(), kernel.typed_data(),
-                              kernel.dimensions(), y->typed_data(), y->dimensions());
-  return ffi::Error::Success();
-}
-
-ffi::Error DenseKernelGradientBf16(ffi::Buffer<ffi::U32> x, ffi::Buffer<ffi::U32> dy,
-                                   ffi::ResultBuffer<ffi::F32> dkernel) {
-  DenseKernelGradient<Bfloat16Pairs>(x.typed_data(), x.dimensions(), dy.typed_data(),
-                                     dy.dimensions(), dkernel->typed_data(),
-                                     dkernel->dimensions());
-  return ffi::Error::Success();
-}
+constexpr auto DenseForwardBf16 = DenseForwardHandler<Bfloat16Pairs, ffi::U32>;
+constexpr auto DenseKernelGradientBf16 = DenseKernelGradientHandler<Bfloat16Pairs, ffi::U32>;
 #endif
 
 ffi::Error MaxPoolForward(ffi::Buffer<ffi::F32> x, ffi::ResultBuffer<ffi::F32> y,

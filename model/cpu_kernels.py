@@ -82,14 +82,12 @@ def registered() -> frozenset[str]:
         warnings.warn(f"the CPU convolution kernels are unavailable ({error}); "
                       "falling back to the folded convolution", stacklevel=2)
         return frozenset()
-    names = []
-    for name, symbol in {**TARGETS, **BFLOAT16_TARGETS}.items():
-        if name in TARGETS or hasattr(library, symbol):
-            jax.ffi.register_ffi_target(f"voxgrasp_{name}",
-                                        jax.ffi.pycapsule(getattr(library, symbol)),
-                                        platform="cpu")
-            names.append(name)
-    return frozenset(names)
+    targets = {**TARGETS, **{name: symbol for name, symbol in BFLOAT16_TARGETS.items()
+                             if hasattr(library, symbol)}}
+    for name, symbol in targets.items():
+        jax.ffi.register_ffi_target(f"voxgrasp_{name}",
+                                    jax.ffi.pycapsule(getattr(library, symbol)), platform="cpu")
+    return frozenset(targets)
 
 
 def available() -> bool:
