@@ -37,7 +37,10 @@
 // each slab as it is done, so the full-size output (batch x 30^3 x 10 floats for the thesis net)
 // never goes to memory. It records each window's
 // first largest (as MaxPoolForward does), or -1 where ReLU makes the window's gradient zero. The
-// backward pass takes the kernel's and the bias' gradients from those positions alone.
+// backward pass takes the kernel's and the bias' gradients from those positions alone: it puts
+// each window's gradient back at its position in a per-thread buffer of the convolution's output,
+// then each nonzero input voxel, tap by tap, adds its value times the gradient at the output that
+// tap reached. Both passes hold the features in whole vectors.
 #include <immintrin.h>
 
 #include <algorithm>
@@ -463,12 +466,28 @@ ffi::Error SparseConvReluPoolForward(ffi::Buffer<ffi::F32> x, ffi::Buffer<ffi::F
   const float* offsets = bias.typed_data();
   float* result = y->typed_data();
   int32_t* where = argmax->typed_data();
+  // The slab, the kernel and the bias hold the features padded to whole vectors (`stride`), so
+  // that each tap's scatter and the pooling are whole vector operations; the padding lanes are
+  // computed, never stored. The slab's rows and columns reach as far as any tap sends, so that a
+  // tap needs no bounds test: what lands outside the output is never pooled.
+  const int64_t blocks = (features + kLanes - 1) / kLanes, stride = blocks * kLanes;
+  const int64_t taps = g.taps[0] * g.taps[1] * g.taps[2];
+  std::vector<float> padded_bias(stride, 0.0f), padded_weights(taps * stride, 0.0f);
+  std::copy(offsets, offsets + features, padded_bias.begin());
+  for (int64_t t = 0; t < taps; ++t)
+    std::copy(weights + t * features, weights + (t + 1) * features,
+              padded_weights.begin() + t * stride);
+  // Per axis h, w: the lowest output index a tap reaches, and the span of those it reaches.
+  int64_t low[3] = {}, reach[3] = {};
+  for (int a = 1; a < 3; ++a) {
+    low[a] = std::min<int64_t>(0, g.pad[a] - g.taps[a] + 1);
+    reach[a] = std::max(g.out[a] - 1, g.in[a] - 1 + g.pad[a]) - low[a] + 1;
+  }
+  const int64_t columns = reach[2], slab_plane = reach[1] * columns;
 #pragma omp parallel
   {
-    std::vector<float> slab(p * plane * features);
+    std::vector<float> slab(p * slab_plane * stride);
     std::vector<int64_t> nonzero;
-    std::vector<float> best(features);
-    std::vector<int32_t> at(features);
 #pragma omp for schedule(dynamic, 1)
     for (int64_t b = 0; b < g.batch; ++b) {
       const float* sample = input + b * in_voxels;
@@ -478,60 +497,73 @@ ffi::Error SparseConvReluPoolForward(ffi::Buffer<ffi::F32> x, ffi::Buffer<ffi::F
       for (int64_t q = 0; q < g.pooled[0]; ++q) {
         const int64_t first = q * p - g.low[0];  // the slab's first output depth
         std::fill(slab.begin(), slab.end(), 0.0f);
-        for (const int64_t v : nonzero) {
-          const int64_t d = v / (g.in[1] * g.in[2]), h = v / g.in[2] % g.in[1], w = v % g.in[2];
+        // The nonzero voxels (in order of depth) whose taps reach the slab's depths.
+        const int64_t in_plane = g.in[1] * g.in[2];
+        const auto from = std::lower_bound(nonzero.begin(), nonzero.end(),
+                                           (first - g.pad[0]) * in_plane);
+        const auto to = std::lower_bound(from, nonzero.end(),
+                                         (first + p - g.pad[0] + g.taps[0] - 1) * in_plane);
+        for (auto it = from; it != to; ++it) {
+          const int64_t v = *it;
+          const int64_t d = v / in_plane, h = v / g.in[2] % g.in[1], w = v % g.in[2];
           const float value = sample[v];
           for (int64_t i = 0; i < g.taps[0]; ++i) {
             const int64_t ud = d + g.pad[0] - i;
             if (ud < std::max<int64_t>(first, 0) || ud >= std::min(first + p, g.out[0])) continue;
-            for (int64_t j = 0; j < g.taps[1]; ++j) {
-              const int64_t uh = h + g.pad[1] - j;
-              if (uh < 0 || uh >= g.out[1]) continue;
-              for (int64_t k = 0; k < g.taps[2]; ++k) {
-                const int64_t uw = w + g.pad[2] - k;
-                if (uw < 0 || uw >= g.out[2]) continue;
-                float* __restrict__ target =
-                    slab.data() + ((ud - first) * plane + uh * g.out[2] + uw) * features;
-                const float* __restrict__ source =
-                    weights + ((i * g.taps[1] + j) * g.taps[2] + k) * features;
-#pragma omp simd
-                for (int64_t f = 0; f < features; ++f) target[f] += value * source[f];
+            // Tap (i, 0, 0)'s output voxel; tap (i, j, k) sends j rows and k columns before it.
+            float* corner = slab.data() + ((ud - first) * slab_plane +
+                                           (h + g.pad[1] - low[1]) * columns +
+                                           (w + g.pad[2] - low[2])) * stride;
+            const float* tap = padded_weights.data() + i * g.taps[1] * g.taps[2] * stride;
+            for (int64_t j = 0; j < g.taps[1]; ++j)
+              for (int64_t k = 0; k < g.taps[2]; ++k, tap += stride) {
+                Lanes* target = reinterpret_cast<Lanes*>(corner - (j * columns + k) * stride);
+                const Lanes* source = reinterpret_cast<const Lanes*>(tap);
+                for (int64_t r = 0; r < blocks; ++r) target[r] += value * source[r];
               }
-            }
           }
         }
         for (int64_t qh = 0; qh < g.pooled[1]; ++qh)
-          for (int64_t qw = 0; qw < g.pooled[2]; ++qw) {
-            std::fill(best.begin(), best.end(), -std::numeric_limits<float>::infinity());
-            for (int64_t i = 0; i < p; ++i) {
-              const int64_t ud = first + i;
-              if (ud < 0 || ud >= g.out[0]) continue;  // padding: XLA's -inf
-              for (int64_t j = 0; j < p; ++j) {
-                const int64_t uh = qh * p - g.low[1] + j;
-                if (uh < 0 || uh >= g.out[1]) continue;
-                for (int64_t k = 0; k < p; ++k) {
-                  const int64_t uw = qw * p - g.low[2] + k;
-                  if (uw < 0 || uw >= g.out[2]) continue;
-                  const float* value = slab.data() + (i * plane + uh * g.out[2] + uw) * features;
-                  // The flat index of this voxel's first feature in the convolution's output.
-                  const int64_t flat =
-                      (b * g.out_voxels() + ud * plane + uh * g.out[2] + uw) * features;
-                  for (int64_t f = 0; f < features; ++f) {
-                    const float z = value[f] + offsets[f];  // as XLA adds the bias: last
-                    const bool larger = z > best[f];  // strictly: the first maximum wins
-                    best[f] = larger ? z : best[f];
-                    at[f] = larger ? static_cast<int32_t>(flat + f) : at[f];
+          for (int64_t qw = 0; qw < g.pooled[2]; ++qw)
+            for (int64_t f0 = 0; f0 < features; f0 += kLanes) {
+              float best[kLanes];
+              int32_t at[kLanes];
+              std::fill(best, best + kLanes, -std::numeric_limits<float>::infinity());
+              std::fill(at, at + kLanes, 0);
+              const float* bias_block = padded_bias.data() + f0;
+              for (int64_t i = 0; i < p; ++i) {
+                const int64_t ud = first + i;
+                if (ud < 0 || ud >= g.out[0]) continue;  // padding: XLA's -inf
+                for (int64_t j = 0; j < p; ++j) {
+                  const int64_t uh = qh * p - g.low[1] + j;
+                  if (uh < 0 || uh >= g.out[1]) continue;
+                  for (int64_t k = 0; k < p; ++k) {
+                    const int64_t uw = qw * p - g.low[2] + k;
+                    if (uw < 0 || uw >= g.out[2]) continue;
+                    const float* value =
+                        slab.data() + (i * slab_plane + (uh - low[1]) * columns +
+                                       uw - low[2]) * stride + f0;
+                    // The flat index of this voxel's feature f0 in the convolution's output.
+                    const int32_t flat = static_cast<int32_t>(
+                        (b * g.out_voxels() + ud * plane + uh * g.out[2] + uw) * features + f0);
+#pragma omp simd
+                    for (int f = 0; f < kLanes; ++f) {
+                      const float z = value[f] + bias_block[f];  // as XLA adds the bias: last
+                      const bool larger = z > best[f];  // strictly: the first maximum wins
+                      best[f] = larger ? z : best[f];
+                      at[f] = larger ? flat + f : at[f];
+                    }
                   }
                 }
               }
+              const int64_t o = b * g.pooled_sample() +
+                                ((q * g.pooled[1] + qh) * g.pooled[2] + qw) * features + f0;
+              const int64_t width = std::min<int64_t>(kLanes, features - f0);
+              for (int64_t f = 0; f < width; ++f) {
+                result[o + f] = best[f] > 0.0f ? best[f] : 0.0f;
+                where[o + f] = best[f] > 0.0f ? at[f] : -1;
+              }
             }
-            const int64_t o = b * g.pooled_sample() +
-                              ((q * g.pooled[1] + qh) * g.pooled[2] + qw) * features;
-            for (int64_t f = 0; f < features; ++f) {
-              result[o + f] = best[f] > 0.0f ? best[f] : 0.0f;
-              where[o + f] = best[f] > 0.0f ? at[f] : -1;
-            }
-          }
       }
     }
   }
@@ -548,39 +580,73 @@ ffi::Error SparseConvReluPoolKernelGradient(ffi::Buffer<ffi::F32> x, ffi::Buffer
   const PoolGeometry g = MakePoolGeometry(x.dimensions(), dkernel->dimensions(),
                                           dy.dimensions(), pd, ph, pw, od, oh, ow, window, ld,
                                           lh, lw);
-  const int64_t features = g.features, plane = g.out[1] * g.out[2];
+  const int64_t features = g.features;
   const int64_t in_voxels = g.in[0] * g.in[1] * g.in[2];
   const int64_t kernel_size = g.taps[0] * g.taps[1] * g.taps[2] * features;
   const int64_t size = kernel_size + features;  // the kernel's gradient, then the bias'
   const float* input = x.typed_data();
   const int32_t* where = argmax.typed_data();
   const float* grad = dy.typed_data();
+  // `field`: the sample's gradient at the convolution's outputs (zero but at the windows'
+  // maxima), the features padded to whole vectors. (nonzeros x taps) vector operations, as the
+  // forward pass, instead of (windows x features x taps) scalar ones.
+  const int64_t blocks = (features + kLanes - 1) / kLanes, stride = blocks * kLanes;
+  const int64_t taps = g.taps[0] * g.taps[1] * g.taps[2];
+  const int64_t padded_size = taps * stride;
+  int64_t low[3] = {}, reach[3] = {};  // as the forward pass's slab: taps need no bounds test
+  for (int a = 1; a < 3; ++a) {
+    low[a] = std::min<int64_t>(0, g.pad[a] - g.taps[a] + 1);
+    reach[a] = std::max(g.out[a] - 1, g.in[a] - 1 + g.pad[a]) - low[a] + 1;
+  }
+  const int64_t columns = reach[2], field_plane = reach[1] * columns;
+  // The field's offset of the convolution's output voxel `voxel` of a sample.
+  auto field_offset = [&](int64_t voxel) {
+    const int64_t ud = voxel / (g.out[1] * g.out[2]), uh = voxel / g.out[2] % g.out[1];
+    return ((ud * reach[1] + uh - low[1]) * columns + voxel % g.out[2] - low[2]) * stride;
+  };
   std::vector<float> partial(g.batch * size, 0.0f);
-#pragma omp parallel for schedule(dynamic, 1)
-  for (int64_t b = 0; b < g.batch; ++b) {
-    const float* sample = input + b * in_voxels;
-    float* __restrict__ sums = partial.data() + b * size;
-    for (int64_t n = b * g.pooled_sample(); n < (b + 1) * g.pooled_sample(); ++n) {
-      if (where[n] < 0) continue;
-      const float gradient = grad[n];
-      const int64_t f = where[n] % features, voxel = where[n] / features - b * g.out_voxels();
-      const int64_t ud = voxel / plane, uh = voxel / g.out[2] % g.out[1], uw = voxel % g.out[2];
-      sums[kernel_size + f] += gradient;
-      for (int64_t i = 0; i < g.taps[0]; ++i) {
-        const int64_t d = ud - g.pad[0] + i;
-        if (d < 0 || d >= g.in[0]) continue;
-        for (int64_t j = 0; j < g.taps[1]; ++j) {
-          const int64_t h = uh - g.pad[1] + j;
-          if (h < 0 || h >= g.in[1]) continue;
-          for (int64_t k = 0; k < g.taps[2]; ++k) {
-            const int64_t w = uw - g.pad[2] + k;
-            if (w < 0 || w >= g.in[2]) continue;
-            const float value = sample[(d * g.in[1] + h) * g.in[2] + w];
-            if (value != 0.0f)
-              sums[((i * g.taps[1] + j) * g.taps[2] + k) * features + f] += gradient * value;
-          }
-        }
+#pragma omp parallel
+  {
+    std::vector<float> field(g.out[0] * field_plane * stride, 0.0f), sums(padded_size);
+#pragma omp for schedule(dynamic, 1)
+    for (int64_t b = 0; b < g.batch; ++b) {
+      const float* sample = input + b * in_voxels;
+      float* bias_sums = partial.data() + b * size + kernel_size;
+      const int64_t begin = b * g.pooled_sample(), end = begin + g.pooled_sample();
+      for (int64_t n = begin; n < end; ++n) {
+        if (where[n] < 0) continue;
+        const int64_t f = where[n] % features, voxel = where[n] / features - b * g.out_voxels();
+        field[field_offset(voxel) + f] = grad[n];  // windows do not overlap: one n per output
+        bias_sums[f] += grad[n];
       }
+      std::fill(sums.begin(), sums.end(), 0.0f);
+      for (int64_t d = 0; d < g.in[0]; ++d)
+        for (int64_t h = 0; h < g.in[1]; ++h)
+          for (int64_t w = 0; w < g.in[2]; ++w) {
+            const float value = sample[(d * g.in[1] + h) * g.in[2] + w];
+            if (value == 0.0f) continue;
+            for (int64_t i = 0; i < g.taps[0]; ++i) {
+              const int64_t ud = d + g.pad[0] - i;
+              if (ud < 0 || ud >= g.out[0]) continue;
+              const float* corner = field.data() + ((ud * reach[1] + h + g.pad[1] - low[1]) *
+                                                    columns + w + g.pad[2] - low[2]) * stride;
+              float* tap = sums.data() + i * g.taps[1] * g.taps[2] * stride;
+              for (int64_t j = 0; j < g.taps[1]; ++j)
+                for (int64_t k = 0; k < g.taps[2]; ++k, tap += stride) {
+                  const Lanes* source =
+                      reinterpret_cast<const Lanes*>(corner - (j * columns + k) * stride);
+                  Lanes* target = reinterpret_cast<Lanes*>(tap);
+                  for (int64_t r = 0; r < blocks; ++r) target[r] += value * source[r];
+                }
+            }
+          }
+      float* kernel_sums = partial.data() + b * size;
+      for (int64_t t = 0; t < taps; ++t)
+        std::copy(sums.begin() + t * stride, sums.begin() + t * stride + features,
+                  kernel_sums + t * features);
+      for (int64_t n = begin; n < end; ++n)  // the field back to zeros for the next sample
+        if (where[n] >= 0)
+          field[field_offset(where[n] / features - b * g.out_voxels()) + where[n] % features] = 0.0f;
     }
   }
   std::vector<float> total(size);

@@ -258,6 +258,7 @@ def _conv_relu_pool_and_gradients(conv_relu_pool, size):
 @pytest.mark.parametrize(("shape", "kernel", "size"), [
     ((2, 12, 12, 12, 1), (5, 5, 5, 1, 10), 3),
     ((3, 8, 6, 10, 1), (3, 5, 3, 1, 4), 2),
+    ((2, 7, 8, 9, 1), (3, 3, 5, 1, 20), 3),    # more features than one vector holds
     ((2, 10, 10, 10, 1), (5, 5, 5, 1, 6), 3),   # the last windows clipped
     ((2, 10, 9, 11, 1), (3, 3, 3, 1, 5), 4),    # SAME pooling's windows start before the grid
     ((2, 8, 8, 8, 3), (3, 3, 3, 3, 5), 2),      # more than one channel: the composed layers
