@@ -452,6 +452,19 @@ PoolGeometry MakePoolGeometry(ffi::Span<const int64_t> input, ffi::Span<const in
   return g;
 }
 
+// Along h and w (axes 1 and 2), the lowest output index the taps of a stride-1 convolution reach
+// from the input (or 0) and the span from there to the last they reach (or the output's end): a
+// buffer that wide takes every tap without a bounds test.
+struct TapReach {
+  int64_t low[3] = {}, span[3] = {};
+  explicit TapReach(const PoolGeometry& g) {
+    for (int a = 1; a < 3; ++a) {
+      low[a] = std::min<int64_t>(0, g.pad[a] - g.taps[a] + 1);
+      span[a] = std::max(g.out[a] - 1, g.in[a] - 1 + g.pad[a]) - low[a] + 1;
+    }
+  }
+};
+
 ffi::Error SparseConvReluPoolForward(ffi::Buffer<ffi::F32> x, ffi::Buffer<ffi::F32> kernel,
                                      ffi::Buffer<ffi::F32> bias, ffi::ResultBuffer<ffi::F32> y,
                                      ffi::ResultBuffer<ffi::S32> argmax, int64_t pd, int64_t ph,
@@ -477,13 +490,9 @@ ffi::Error SparseConvReluPoolForward(ffi::Buffer<ffi::F32> x, ffi::Buffer<ffi::F
   for (int64_t t = 0; t < taps; ++t)
     std::copy(weights + t * features, weights + (t + 1) * features,
               padded_weights.begin() + t * stride);
-  // Per axis h, w: the lowest output index a tap reaches, and the span of those it reaches.
-  int64_t low[3] = {}, reach[3] = {};
-  for (int a = 1; a < 3; ++a) {
-    low[a] = std::min<int64_t>(0, g.pad[a] - g.taps[a] + 1);
-    reach[a] = std::max(g.out[a] - 1, g.in[a] - 1 + g.pad[a]) - low[a] + 1;
-  }
-  const int64_t columns = reach[2], slab_plane = reach[1] * columns;
+  const TapReach reach(g);
+  const int64_t* low = reach.low;
+  const int64_t columns = reach.span[2], slab_plane = reach.span[1] * columns;
 #pragma omp parallel
   {
     std::vector<float> slab(p * slab_plane * stride);
@@ -593,16 +602,13 @@ ffi::Error SparseConvReluPoolKernelGradient(ffi::Buffer<ffi::F32> x, ffi::Buffer
   const int64_t blocks = (features + kLanes - 1) / kLanes, stride = blocks * kLanes;
   const int64_t taps = g.taps[0] * g.taps[1] * g.taps[2];
   const int64_t padded_size = taps * stride;
-  int64_t low[3] = {}, reach[3] = {};  // as the forward pass's slab: taps need no bounds test
-  for (int a = 1; a < 3; ++a) {
-    low[a] = std::min<int64_t>(0, g.pad[a] - g.taps[a] + 1);
-    reach[a] = std::max(g.out[a] - 1, g.in[a] - 1 + g.pad[a]) - low[a] + 1;
-  }
-  const int64_t columns = reach[2], field_plane = reach[1] * columns;
+  const TapReach reach(g);  // as the forward pass's slab: taps need no bounds test
+  const int64_t* low = reach.low;
+  const int64_t rows = reach.span[1], columns = reach.span[2], field_plane = rows * columns;
   // The field's offset of the convolution's output voxel `voxel` of a sample.
   auto field_offset = [&](int64_t voxel) {
     const int64_t ud = voxel / (g.out[1] * g.out[2]), uh = voxel / g.out[2] % g.out[1];
-    return ((ud * reach[1] + uh - low[1]) * columns + voxel % g.out[2] - low[2]) * stride;
+    return ((ud * rows + uh - low[1]) * columns + voxel % g.out[2] - low[2]) * stride;
   };
   std::vector<float> partial(g.batch * size, 0.0f);
 #pragma omp parallel
@@ -628,7 +634,7 @@ ffi::Error SparseConvReluPoolKernelGradient(ffi::Buffer<ffi::F32> x, ffi::Buffer
             for (int64_t i = 0; i < g.taps[0]; ++i) {
               const int64_t ud = d + g.pad[0] - i;
               if (ud < 0 || ud >= g.out[0]) continue;
-              const float* corner = field.data() + ((ud * reach[1] + h + g.pad[1] - low[1]) *
+              const float* corner = field.data() + ((ud * rows + h + g.pad[1] - low[1]) *
                                                     columns + w + g.pad[2] - low[2]) * stride;
               float* tap = sums.data() + i * g.taps[1] * g.taps[2] * stride;
               for (int64_t j = 0; j < g.taps[1]; ++j)
