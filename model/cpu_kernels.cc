@@ -650,9 +650,11 @@ ffi::Error SparseConvReluPoolKernelGradient(ffi::Buffer<ffi::F32> x, ffi::Buffer
       for (int64_t t = 0; t < taps; ++t)
         std::copy(sums.begin() + t * stride, sums.begin() + t * stride + features,
                   kernel_sums + t * features);
-      for (int64_t n = begin; n < end; ++n)  // the field back to zeros for the next sample
-        if (where[n] >= 0)
-          field[field_offset(where[n] / features - b * g.out_voxels()) + where[n] % features] = 0.0f;
+      for (int64_t n = begin; n < end; ++n) {  // the field back to zeros for the next sample
+        if (where[n] < 0) continue;
+        const int64_t voxel = where[n] / features - b * g.out_voxels();
+        field[field_offset(voxel) + where[n] % features] = 0.0f;
+      }
     }
   }
   std::vector<float> total(size);
