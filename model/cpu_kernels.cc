@@ -473,7 +473,7 @@ ffi::Error SparseConvReluPoolForward(ffi::Buffer<ffi::F32> x, ffi::Buffer<ffi::F
   const PoolGeometry g = MakePoolGeometry(x.dimensions(), kernel.dimensions(), y->dimensions(),
                                           pd, ph, pw, od, oh, ow, window, ld, lh, lw);
   const int64_t features = g.features, p = g.window, plane = g.out[1] * g.out[2];
-  const int64_t in_voxels = g.in[0] * g.in[1] * g.in[2];
+  const int64_t in_plane = g.in[1] * g.in[2], in_voxels = g.in[0] * in_plane;
   const float* input = x.typed_data();
   const float* weights = kernel.typed_data();
   const float* offsets = bias.typed_data();
@@ -507,7 +507,6 @@ ffi::Error SparseConvReluPoolForward(ffi::Buffer<ffi::F32> x, ffi::Buffer<ffi::F
         const int64_t first = q * p - g.low[0];  // the slab's first output depth
         std::fill(slab.begin(), slab.end(), 0.0f);
         // The nonzero voxels (in order of depth) whose taps reach the slab's depths.
-        const int64_t in_plane = g.in[1] * g.in[2];
         const auto from = std::lower_bound(nonzero.begin(), nonzero.end(),
                                            (first - g.pad[0]) * in_plane);
         const auto to = std::lower_bound(from, nonzero.end(),
@@ -605,10 +604,12 @@ ffi::Error SparseConvReluPoolKernelGradient(ffi::Buffer<ffi::F32> x, ffi::Buffer
   const TapReach reach(g);  // as the forward pass's slab: taps need no bounds test
   const int64_t* low = reach.low;
   const int64_t rows = reach.span[1], columns = reach.span[2], field_plane = rows * columns;
-  // The field's offset of the convolution's output voxel `voxel` of a sample.
-  auto field_offset = [&](int64_t voxel) {
+  // Where in sample b's field the maximum of window n lies: its voxel's offset, plus its feature.
+  auto field_index = [&](int64_t n, int64_t b) {
+    const int64_t voxel = where[n] / features - b * g.out_voxels();
     const int64_t ud = voxel / (g.out[1] * g.out[2]), uh = voxel / g.out[2] % g.out[1];
-    return ((ud * rows + uh - low[1]) * columns + voxel % g.out[2] - low[2]) * stride;
+    return ((ud * rows + uh - low[1]) * columns + voxel % g.out[2] - low[2]) * stride +
+           where[n] % features;
   };
   std::vector<float> partial(g.batch * size, 0.0f);
 #pragma omp parallel
@@ -621,9 +622,8 @@ ffi::Error SparseConvReluPoolKernelGradient(ffi::Buffer<ffi::F32> x, ffi::Buffer
       const int64_t begin = b * g.pooled_sample(), end = begin + g.pooled_sample();
       for (int64_t n = begin; n < end; ++n) {
         if (where[n] < 0) continue;
-        const int64_t f = where[n] % features, voxel = where[n] / features - b * g.out_voxels();
-        field[field_offset(voxel) + f] = grad[n];  // windows do not overlap: one n per output
-        bias_sums[f] += grad[n];
+        field[field_index(n, b)] = grad[n];  // windows do not overlap: one n per output
+        bias_sums[where[n] % features] += grad[n];
       }
       std::fill(sums.begin(), sums.end(), 0.0f);
       for (int64_t d = 0; d < g.in[0]; ++d)
@@ -650,11 +650,8 @@ ffi::Error SparseConvReluPoolKernelGradient(ffi::Buffer<ffi::F32> x, ffi::Buffer
       for (int64_t t = 0; t < taps; ++t)
         std::copy(sums.begin() + t * stride, sums.begin() + t * stride + features,
                   kernel_sums + t * features);
-      for (int64_t n = begin; n < end; ++n) {  // the field back to zeros for the next sample
-        if (where[n] < 0) continue;
-        const int64_t voxel = where[n] / features - b * g.out_voxels();
-        field[field_offset(voxel) + where[n] % features] = 0.0f;
-      }
+      for (int64_t n = begin; n < end; ++n)  // the field back to zeros for the next sample
+        if (where[n] >= 0) field[field_index(n, b)] = 0.0f;
     }
   }
   std::vector<float> total(size);
