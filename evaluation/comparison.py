@@ -431,10 +431,11 @@ class Measurer:
 
 
 def parameter_count(classifier) -> int | None:
-    """The trained parameters of a classifier's model (None for one without a model)."""
-    model = getattr(classifier, "model", None)
-    if model is None:
+    """The trained parameters of a classifier's models (None for one without a model)."""
+    models = getattr(classifier, "models", None)
+    if models is None:
         return None
     from flax import nnx
 
-    return int(sum(np.size(leaf) for leaf in jax_leaves(nnx.state(model, nnx.Param))))
+    return int(sum(np.size(leaf) for model in models
+                   for leaf in jax_leaves(nnx.state(model, nnx.Param))))

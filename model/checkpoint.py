@@ -8,6 +8,10 @@ the pretrained checkpoint shipped with the package.
 Each step also holds the sha256 of its state and record files (`checksums.json`), checked before
 anything is restored: a file damaged after its save is named instead of being read. Steps saved
 before checksums were recorded are restored unchecked.
+
+An ensemble's folder holds `ensemble.json` instead, listing its members' checkpoint folders
+(relative to it; model.ensemble makes one): `load_members` loads them all, and
+`model.inference.Classifier` averages their logits.
 """
 
 import hashlib
@@ -25,6 +29,7 @@ from shapes.atomic import atomic_path
 PRETRAINED = Path(__file__).parent / "pretrained"
 CHECKSUMS = "checksums.json"
 ITEMS = ("state", "record")  # the folders of a step that Orbax restores from
+ENSEMBLE_FILE = "ensemble.json"
 logging.getLogger("absl").setLevel(logging.WARNING)  # Orbax reports every save at INFO
 
 
@@ -78,20 +83,56 @@ def restore(folder, abstract_state) -> tuple[object, dict]:
 
 
 def resolve(checkpoint) -> Path:
-    """A checkpoint folder from a name: `default`, a run folder (its best checkpoint) or a path."""
+    """A checkpoint folder from a name: `default`, a run folder (its best checkpoint), a path, or
+    an ensemble's folder."""
     path = PRETRAINED / "default" if str(checkpoint) == "default" else Path(checkpoint)
     if (path / "checkpoints" / "best").is_dir():
         path = path / "checkpoints" / "best"
+    if (path / ENSEMBLE_FILE).is_file():
+        return path
     if latest_step(path) is None:
         raise InputError(f"no checkpoint in {path}")
     return path
 
 
+def member_folders(checkpoint) -> list[Path]:
+    """The checkpoint folders a name stands for: its own, or the members its ensemble lists."""
+    folder = resolve(checkpoint)
+    listing = folder / ENSEMBLE_FILE
+    if not listing.is_file():
+        return [folder]
+    try:
+        members = json.loads(listing.read_text())["members"]
+    except (OSError, ValueError, KeyError, TypeError) as error:
+        raise InputError(f"{listing}: unreadable ensemble ({type(error).__name__}: {error})"
+                         ) from None
+    if (not isinstance(members, list) or not members
+            or not all(isinstance(member, str) for member in members)):
+        raise InputError(f"{listing}: `members` must be a non-empty list of folders")
+    folders = [resolve(folder / member) for member in members]
+    for member in folders:
+        if (member / ENSEMBLE_FILE).is_file():
+            raise InputError(f"{listing}: its member {member} is an ensemble itself")
+    return folders
+
+
+def load_members(checkpoint="default", conv: str = "auto") -> list[tuple[nnx.Module, dict]]:
+    """The trained model and record of each checkpoint a name stands for (one, or an
+    ensemble's members)."""
+    return [_load(folder, conv) for folder in member_folders(checkpoint)]
+
+
 def load_classifier(checkpoint="default", conv: str = "auto") -> tuple[nnx.Module, dict]:
     """The trained model of a checkpoint (in eval mode) and its record."""
+    folder = resolve(checkpoint)
+    if (folder / ENSEMBLE_FILE).is_file():
+        raise InputError(f"{folder} is an ensemble: read it with model.inference.Classifier")
+    return _load(folder, conv)
+
+
+def _load(folder: Path, conv: str) -> tuple[nnx.Module, dict]:
     from model import build_model
 
-    folder = resolve(checkpoint)
     record = read_record(folder)
     # Shapes only: initializing weights that the checkpoint replaces costs a compile per layer.
     graphdef, shapes = nnx.split(nnx.eval_shape(lambda: build_model(

@@ -8,8 +8,9 @@ from the clouds with the same settings, and from an occupancy grid out of its oc
 centres. A `symmetric` classifier (the default) averages the net's logits and features over the
 eight symmetries training draws from (model.symmetry): on the checkpoint shipped before
 December 2026 that took the real objects of ../shared/real from 0.939 to 0.956 and their
-calibration error from 0.061 to 0.044, for eight times the inference. Nothing here depends on
-training code.
+calibration error from 0.061 to 0.044, for eight times the inference. A checkpoint that is an
+ensemble (model.ensemble) is read as one classifier: its members' logits averaged, their
+features side by side. Nothing here depends on training code.
 """
 
 from pathlib import Path
@@ -82,7 +83,8 @@ class Assessment(NamedTuple):
 
 
 class Classifier:
-    """A trained model with the voxelizer settings it was trained with and an optional rejector.
+    """A trained model, or an ensemble of them, with the voxelizer settings it was trained with and
+    an optional rejector.
 
     `rejector`: a model.openset.Rejector, a path to a rejector.json, None (accept everything) or
     "beside": the rejector.json in the checkpoint's folder where there is one. `symmetric`: the
@@ -92,9 +94,10 @@ class Classifier:
 
     def __init__(self, checkpoint="default", batch_size: int = 32, temperature: float = 1.0,
                  rejector: Rejector | str | Path | None = BESIDE, symmetric: bool = True):
-        from model.checkpoint import load_classifier, resolve
+        from model.checkpoint import load_members, resolve
 
-        self.model, self.record = load_classifier(checkpoint)
+        self.models, records = zip(*load_members(checkpoint), strict=True)
+        self.record = agreed_record(records)
         self.voxel = VoxelSpec(**self.record["dataset"]["voxel"])
         self.points = self.record.get("input", GRIDS).get("points")
         self.batch_size = batch_size
@@ -138,16 +141,22 @@ class Classifier:
                          for grid in voxels])
 
     def _activations(self, inputs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Probabilities, logits and features of the model's inputs, averaged over the symmetries
-        if the classifier is symmetric (the probabilities then the softmax of the mean logits)."""
+        """Probabilities, logits and features of the model's inputs: the logits averaged over the
+        symmetries if the classifier is symmetric, then over the ensemble's members, whose
+        features stand side by side; the probabilities the softmax of those logits."""
+        logits, features = zip(*(self._model_activations(model, inputs) for model in self.models),
+                               strict=True)
+        logits = np.mean(logits, axis=0)
+        return softmax(logits, axis=1), logits, np.concatenate(features, axis=1)
+
+    def _model_activations(self, model, inputs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if not self.symmetric:
-            return batched(activations_step, self.model, inputs, self.batch_size)
+            return batched(activations_step, model, inputs, self.batch_size)[1:]
         copies = symmetry.all_symmetries(inputs)
-        _, logits, features = batched(activations_step, self.model,
+        _, logits, features = batched(activations_step, model,
                                       copies.reshape(-1, *inputs.shape[1:]), self.batch_size)
-        logits, features = (a.reshape(symmetry.COUNT, len(inputs), -1).mean(axis=0)
-                            for a in (logits, features))
-        return softmax(logits, axis=1), logits, features
+        return tuple(a.reshape(symmetry.COUNT, len(inputs), -1).mean(axis=0)
+                     for a in (logits, features))
 
     def _assess(self, inputs: np.ndarray) -> Assessment:
         probabilities, logits, features = self._activations(inputs)
@@ -172,9 +181,31 @@ class Classifier:
             fitted = "with" if self.rejector.symmetric else "without"
             raise InputError(f"the rejector was fitted {fitted} the symmetries, the classifier is "
                              f"symmetric={self.symmetric}")
-        gaussians, width = self.rejector.gaussians, self.model.logits.in_features
+        gaussians = self.rejector.gaussians
+        width = sum(model.logits.in_features for model in self.models)
         if gaussians is not None and gaussians.means.shape[1] != width:
             raise InputError(f"the rejector's Gaussians have {gaussians.means.shape[1]} features, "
                              f"the model {width}")
         if self.rejector.score == "not_other" and len(self.record["classes"]) != OTHER_INDEX + 1:
             raise InputError("the rejector's not_other score needs a model with an `other` class")
+
+
+
+def agreed_record(records) -> dict:
+    """The record a classifier reads: its one checkpoint's, or an ensemble's first member's with
+    `members` (their count), once the members are found to read the same grids into the same
+    classes. The first member's dataset recipe stands for the ensemble's (its test split, the
+    validation shapes a temperature or rejector is fitted on)."""
+    first = _reading(records[0])
+    for index, record in enumerate(records[1:], 1):
+        for key, value in _reading(record).items():
+            if value != first[key]:
+                raise InputError(f"ensemble member {index} has {key} {value!r}, member 0 "
+                                 f"{first[key]!r}")
+    return records[0] if len(records) == 1 else records[0] | {"members": len(records)}
+
+
+def _reading(record: dict) -> dict:
+    """What a checkpoint reads and answers: its input, voxelizer, grid and classes."""
+    return {"input": record.get("input", GRIDS), "voxel": record["dataset"]["voxel"],
+            "grid": record["grid"], "classes": record["classes"]}

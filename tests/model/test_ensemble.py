@@ -1,0 +1,122 @@
+"""model.ensemble: several checkpoints read as one classifier, their logits averaged."""
+
+import json
+
+import jax
+import numpy as np
+import pytest
+from flax import nnx
+
+from model import checkpoint as ckpt
+from model.ensemble import make_ensemble
+from model.inference import Classifier
+from model.openset import Gaussians, Rejector
+from shapes import InputError
+from tests.helpers import run_module
+
+
+def _saved(folder, model, record):
+    ckpt.save(folder, 1, {"model": nnx.state(model)}, record)
+    return folder
+
+
+@pytest.fixture(scope="module")
+def members(tmp_path_factory):
+    """Two checkpoints of the shipped net's architecture: its first model as shipped, and the same
+    with every weight perturbed, so that the two answer differently."""
+    root = tmp_path_factory.mktemp("members")
+    model, record = ckpt.load_members("default")[0]
+    first = _saved(root / "first", model, record)
+    rng = np.random.default_rng(0)
+    state = nnx.state(model, nnx.Param)
+    nnx.update(model, jax.tree.map(
+        lambda w: w * (1 + 0.3 * rng.standard_normal(w.shape)).astype(w.dtype), state))
+    return first, _saved(root / "second", model, record), record
+
+
+def _grids(count: int) -> np.ndarray:
+    centred = np.indices((30, 30, 30)) - 14.5
+    ball = ((centred**2).sum(axis=0) < 100).astype(np.uint8)
+    box = np.zeros((30, 30, 30), np.uint8)
+    box[5:25, 8:22, 3:12] = 1
+    speckle = (np.random.default_rng(1).random((30, 30, 30)) < 0.05).astype(np.uint8)
+    return np.stack([ball, box, speckle][:count])
+
+
+def test_an_ensemble_averages_its_members_logits_and_sets_their_features_side_by_side(
+        members, tmp_path):
+    first, second, _ = members
+    metrics = make_ensemble(tmp_path / "both", [first, second], test_size=8)
+    assert json.loads((tmp_path / "both" / ckpt.ENSEMBLE_FILE).read_text()) == {
+        "members": ["member_0", "member_1"]}
+    assert [m["source"] for m in metrics["members"]] == [str(first), str(second)]
+    assert metrics["test_size"] == 8 and 0 <= metrics["test_accuracy"] <= 1
+    assert json.loads((tmp_path / "both" / "metrics.json").read_text()) == metrics
+
+    grids = _grids(3)
+    for symmetric in (False, True):
+        one, two = (Classifier(m, rejector=None, symmetric=symmetric).activations(grids)
+                    for m in (first, second))
+        assert not np.allclose(one[0], two[0], atol=1e-2)  # the members differ
+        both = Classifier(tmp_path / "both", rejector=None, symmetric=symmetric)
+        logits, features = both.activations(grids)
+        assert np.allclose(logits, (one[0] + two[0]) / 2, atol=1e-5)
+        assert np.array_equal(features, np.concatenate([one[1], two[1]], axis=1))
+        assert np.allclose(both.grids(grids).sum(axis=1), 1)
+    assert both.record["members"] == 2
+
+
+def test_a_rejector_must_have_the_ensembles_feature_width(members, tmp_path):
+    first, second, _ = members
+    make_ensemble(tmp_path / "both", [first, second], test_size=4)
+    width = Classifier(first, rejector=None).activations(_grids(1))[1].shape[1]
+    one_member = Rejector("mahalanobis", 0.0, 0.05, Gaussians(np.zeros((4, width)),
+                                                              np.eye(width)), symmetric=True)
+    with pytest.raises(InputError, match=f"{width} features, the model {2 * width}"):
+        Classifier(tmp_path / "both", rejector=one_member)
+
+
+def test_members_that_read_other_grids_or_classes_are_refused(members, tmp_path):
+    first, _, record = members
+    model = ckpt.load_classifier(first)[0]
+    renamed = _saved(tmp_path / "renamed", model, record | {"classes": ["a", "b", "c", "d"]})
+    (tmp_path / "odd").mkdir()
+    (tmp_path / "odd" / ckpt.ENSEMBLE_FILE).write_text(json.dumps(
+        {"members": [str(first), str(renamed)]}))
+    with pytest.raises(InputError, match="ensemble member 1 has classes"):
+        Classifier(tmp_path / "odd")
+    magnified = record | {"dataset": record["dataset"] | {
+        "voxel": record["dataset"]["voxel"] | {"scale": "magnify"}}}
+    with pytest.raises(InputError, match="ensemble member 1 has voxel"):
+        make_ensemble(tmp_path / "never", [first, _saved(tmp_path / "magnified", model,
+                                                         magnified)], test_size=4)
+    assert not (tmp_path / "never").exists()
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".never")] == []
+
+
+@pytest.mark.parametrize("listing, message", [
+    ("{", "unreadable ensemble"),
+    ('{"members": []}', "must be a non-empty list"),
+    ('{"members": ["gone"]}', "no checkpoint in"),
+])
+def test_a_broken_ensemble_is_named_in_one_line(tmp_path, listing, message):
+    (tmp_path / ckpt.ENSEMBLE_FILE).write_text(listing)
+    with pytest.raises(InputError, match=message) as error:
+        Classifier(tmp_path)
+    assert "\n" not in str(error.value)
+
+
+def test_making_an_ensemble_refuses_what_it_cannot_make(members, tmp_path):
+    first, second, _ = members
+    with pytest.raises(InputError, match="at least two members"):
+        make_ensemble(tmp_path / "one", [first])
+    make_ensemble(tmp_path / "both", [first, second], test_size=4)
+    with pytest.raises(InputError, match="is an ensemble: name its members"):
+        make_ensemble(tmp_path / "nested", [tmp_path / "both", first])
+    with pytest.raises(InputError, match="is an ensemble: read it with"):
+        ckpt.load_classifier(tmp_path / "both")
+    done = run_module("model.ensemble", str(tmp_path / "both"), str(first), str(second),
+                      cwd=tmp_path)
+    assert done.returncode == 1
+    assert done.stderr.strip().splitlines() == [f"error: {tmp_path / 'both'} exists: name a new "
+                                                "folder for the ensemble"]
