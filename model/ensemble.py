@@ -1,14 +1,16 @@
 """Ensembles of trained classifiers: one folder holding several checkpoints, read as one classifier
 (model.inference.Classifier averages the members' logits; Lakshminarayanan et al. 2017).
 
-    python -m model.ensemble OUT MEMBER [MEMBER ...] [--test-size N]
+    python -m model.ensemble OUT MEMBER [MEMBER ...] [--test-size N] [--replace]
 
 copies each MEMBER (a checkpoint as `checkpoint=` names one: a run folder, an export, a path) into
 OUT/member_<k> with its metrics.json, checks that the members read the same grids into the same
 classes, scores the ensemble on the first member's recipe's test split, and writes OUT's
-metrics.json and, last, ensemble.json (model.checkpoint.ENSEMBLE_FILE). OUT is assembled beside
-itself and renamed into place, so it is whole or absent. The first member's recipe is the
-ensemble's: its test split, its validation split for a temperature or a rejector.
+metrics.json and ensemble.json (model.checkpoint.ENSEMBLE_FILE). OUT is assembled beside itself
+and renamed into place, so it is whole or absent; an OUT that exists is refused, or with
+`--replace` replaced whole (its members may be among the MEMBERs: they are copied first). The
+first member's recipe is the ensemble's: its test split, its validation split for a temperature
+or a rejector.
 """
 
 import argparse
@@ -24,7 +26,7 @@ from model.checkpoint import ENSEMBLE_FILE, member_folders, resolve
 from model.inference import Classifier, versions
 from model.metrics import score
 from shapes import InputError
-from shapes.atomic import write_json
+from shapes.atomic import replace_folder, write_json
 from shapes.dataset import DatasetSpec, generate
 
 METRICS = "metrics.json"
@@ -39,12 +41,13 @@ def member_metrics(checkpoint) -> dict | None:
     return None
 
 
-def make_ensemble(out, members: list, test_size: int | None = None) -> dict:
+def make_ensemble(out, members: list, test_size: int | None = None,
+                  replace: bool = False) -> dict:
     """Make `out` an ensemble of the checkpoints `members` (see the module docstring); returns its
     metrics."""
     out = Path(out)
-    if out.exists():
-        raise InputError(f"{out} exists: name a new folder for the ensemble")
+    if out.exists() and not replace:
+        raise InputError(f"{out} exists: name a new folder for the ensemble, or replace it")
     if len(members) < 2:
         raise InputError(f"an ensemble needs at least two members, got {len(members)}")
     folders = [resolve(member) for member in members]
@@ -65,7 +68,7 @@ def make_ensemble(out, members: list, test_size: int | None = None) -> dict:
             "members": [{"source": str(member), "test_accuracy": (member_metrics(member) or {})
                          .get("test_accuracy")} for member in members]}
         write_json(staging / METRICS, metrics)
-        staging.rename(out)
+        replace_folder(staging, out)
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)
         raise
@@ -93,11 +96,12 @@ def main(argv=None) -> None:
     parser.add_argument("members", nargs="+", help="checkpoints: run folders, exports, paths")
     parser.add_argument("--test-size", type=int, default=None,
                         help="test shapes to score it on (default: the first member's recipe's)")
+    parser.add_argument("--replace", action="store_true", help="replace OUT if it exists")
     args = parser.parse_args(argv)
     try:
         if args.test_size is not None and args.test_size <= 0:
             raise InputError(f"--test-size must be positive, got {args.test_size}")
-        metrics = make_ensemble(args.out, args.members, args.test_size)
+        metrics = make_ensemble(args.out, args.members, args.test_size, args.replace)
     except InputError as error:
         sys.exit(f"error: {error}")
     print(f"{args.out}: {len(args.members)} members, test accuracy {metrics['test_accuracy']:.4f} "

@@ -8,7 +8,6 @@ best. `workdir` receives checkpoints/, tb/ (TensorBoard) and metrics.json.
 import hashlib
 import json
 import math
-import os
 import shutil
 import sys
 import time
@@ -29,7 +28,7 @@ from model.figures import confusion_figure
 from model.inference import predict, versions
 from model.metrics import score
 from shapes import CLASSES, InputError
-from shapes.atomic import write_json
+from shapes.atomic import replace_folder, write_json
 from shapes.dataset import SPLITS, DatasetSpec, load_points, load_split, write_dataset
 from shapes.kinds import OPEN_SET_CLASSES
 from shapes.pointsets import split_point_sets
@@ -390,11 +389,7 @@ def export(checkpoint_dir: Path, metrics_file: Path, target: Path) -> None:
     shutil.rmtree(staging, ignore_errors=True)
     shutil.copytree(checkpoint_dir, staging)
     shutil.copy2(metrics_file, staging / "metrics.json")
-    previous = target.with_name(f".{target.name}.old")
-    if target.exists():
-        os.replace(target, previous)
-    os.replace(staging, target)
-    shutil.rmtree(previous, ignore_errors=True)
+    replace_folder(staging, target)
     print(f"exported the best checkpoint to {target}", flush=True)
 
 

@@ -119,4 +119,18 @@ def test_making_an_ensemble_refuses_what_it_cannot_make(members, tmp_path):
                       cwd=tmp_path)
     assert done.returncode == 1
     assert done.stderr.strip().splitlines() == [f"error: {tmp_path / 'both'} exists: name a new "
-                                                "folder for the ensemble"]
+                                                "folder for the ensemble, or replace it"]
+
+
+def test_an_ensemble_replaced_may_be_made_of_its_own_members(members, tmp_path):
+    first, second, _ = members
+    make_ensemble(tmp_path / "both", [first, second], test_size=4)
+    before = Classifier(tmp_path / "both", rejector=None).activations(_grids(2))[0]
+    done = run_module("model.ensemble", str(tmp_path / "both"), str(tmp_path / "both" / "member_1"),
+                      str(tmp_path / "both" / "member_0"), "--test-size=4", "--replace",
+                      cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert "2 members, test accuracy" in done.stdout
+    after = Classifier(tmp_path / "both", rejector=None).activations(_grids(2))[0]
+    assert np.allclose(after, before, atol=1e-5)  # the same members, in the other order
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["both"]
