@@ -8,7 +8,7 @@ SYSTEM_PACKAGES := libusb-1.0-0 libgl1 libegl1 libx11-6 libgomp1
 # without them those pictures fall back to matplotlib and that test skips with its reason.
 OPTIONAL_PACKAGES := libegl-mesa0 libosmesa6 chromium
 
-.PHONY: setup system-packages demo test test-fast clean studies
+.PHONY: setup system-packages demo test test-fast clean studies pretrained
 
 setup: system-packages $(VENV)/.installed
 
@@ -75,6 +75,20 @@ study-%: setup
 	mkdir -p docs/results/$*
 	cp outputs/study/$*/comparison.md outputs/study/$*/comparison.csv outputs/study/$*/*.png \
 	  docs/results/$*/
+
+# The shipped checkpoint, model/pretrained/default: an ensemble of three thesis nets (README,
+# "The shipped checkpoint"), each trained unless exported already (about 5 CPU hours on 2 cores
+# in all), then assembled and scored (model.ensemble), replacing the folder whole.
+MEMBERS := robust_s0 full_s1 clean48000_s1
+MEMBER_robust_s0 := experiment=pretrained
+MEMBER_full_s1 := experiment=pretrained randomize=full seed=1
+MEMBER_clean48000_s1 := seed=1 splits.train=48000
+
+outputs/pretrained/%/metrics.json: | setup
+	$(PY) train.py $(MEMBER_$*) train.export=outputs/pretrained/$*
+
+pretrained: $(MEMBERS:%=outputs/pretrained/%/metrics.json)
+	$(PY) -m model.ensemble model/pretrained/default $(MEMBERS:%=outputs/pretrained/%) --replace
 
 clean:
 	rm -rf $(VENV) outputs multirun data .pytest_cache .ruff_cache

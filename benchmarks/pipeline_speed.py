@@ -2,6 +2,7 @@
 grasp), on the real Kinect scenes beside the project (../shared/real/mosd/learn).
 
     python -m benchmarks.pipeline_speed [--scenes 10] [--real ../shared/real] [--plain]
+        [--checkpoint default]
 
 `--plain`: the classifier read once per grid, not averaged over its eight symmetries.
 
@@ -26,11 +27,12 @@ def main() -> None:
     parser.add_argument("--scenes", type=int, default=10)
     parser.add_argument("--real", type=Path, default=REAL)
     parser.add_argument("--plain", action="store_true")
+    parser.add_argument("--checkpoint", default="default", help="a checkpoint or an ensemble")
     args = parser.parse_args()
     files = sorted((args.real / "mosd" / "learn").glob("*.pcd"))[:args.scenes]
     if not files:
         raise SystemExit(f"error: no scenes in {args.real}/mosd/learn")
-    classifier = Classifier("default", symmetric=not args.plain)
+    classifier = Classifier(args.checkpoint, symmetric=not args.plain)
     process_scene(read_cloud(files[0]), classifier)  # compiles the classifier
     seconds, points = [], []
     for path in files:

@@ -26,7 +26,10 @@ def trained_families(record: dict) -> set[str]:
 
 
 def default_scores(classifier: Classifier) -> list[str]:
-    names = [name for name in LOGIT_SCORES if name != "not_other"]
+    """Every score the classifier has: not_other for a model with an `other` class, energy for
+    one net (not an ensemble)."""
+    names = [name for name in LOGIT_SCORES if name != "not_other"
+             and (name != "energy" or len(classifier.models) == 1)]
     if len(classifier.record["classes"]) > OTHER_INDEX:
         names.insert(0, "not_other")
     return [*names, "mahalanobis"]

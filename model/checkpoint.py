@@ -11,7 +11,7 @@ before checksums were recorded are restored unchecked.
 
 An ensemble's folder holds `ensemble.json` instead, listing its members' checkpoint folders
 (relative to it; model.ensemble makes one): `load_members` loads them all, and
-`model.inference.Classifier` averages their logits.
+`model.inference.Classifier` averages their probabilities.
 """
 
 import hashlib

@@ -1,5 +1,6 @@
 """Ensembles of trained classifiers: one folder holding several checkpoints, read as one classifier
-(model.inference.Classifier averages the members' logits; Lakshminarayanan et al. 2017).
+(model.inference.Classifier averages the members' probabilities, as the deep ensembles of
+Lakshminarayanan et al. 2017 do).
 
     python -m model.ensemble OUT MEMBER [MEMBER ...] [--test-size N] [--replace]
 

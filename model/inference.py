@@ -9,7 +9,7 @@ centres. A `symmetric` classifier (the default) averages the net's logits and fe
 eight symmetries training draws from (model.symmetry): on the checkpoint shipped before
 December 2026 that took the real objects of ../shared/real from 0.939 to 0.956 and their
 calibration error from 0.061 to 0.044, for eight times the inference. A checkpoint that is an
-ensemble (model.ensemble) is read as one classifier: its members' logits averaged, their
+ensemble (model.ensemble) is read as one classifier: its members' probabilities averaged, their
 features side by side. Nothing here depends on training code.
 """
 
@@ -141,13 +141,19 @@ class Classifier:
                          for grid in voxels])
 
     def _activations(self, inputs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Probabilities, logits and features of the model's inputs: the logits averaged over the
-        symmetries if the classifier is symmetric, then over the ensemble's members, whose
-        features stand side by side; the probabilities the softmax of those logits."""
+        """Probabilities, logits and features of the model's inputs, the logits averaged over the
+        symmetries if the classifier is symmetric and the probabilities their softmax. An
+        ensemble's probabilities are the mean of its members' and its logits their logarithm;
+        the members' features stand side by side."""
         logits, features = zip(*(self._model_activations(model, inputs) for model in self.models),
                                strict=True)
-        logits = np.mean(logits, axis=0)
-        return softmax(logits, axis=1), logits, np.concatenate(features, axis=1)
+        if len(self.models) == 1:
+            return softmax(logits[0], axis=1), logits[0], features[0]
+        # Probabilities, not logits, are averaged: a member trained on clean shapes is as sure of
+        # a corrupted one as of a clean one, and its logits would outvote the others'.
+        probabilities = np.mean([softmax(member, axis=1) for member in logits], axis=0)
+        return (probabilities, np.log(np.maximum(probabilities, 1e-30)),
+                np.concatenate(features, axis=1))
 
     def _model_activations(self, model, inputs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if not self.symmetric:
@@ -186,8 +192,15 @@ class Classifier:
         if gaussians is not None and gaussians.means.shape[1] != width:
             raise InputError(f"the rejector's Gaussians have {gaussians.means.shape[1]} features, "
                              f"the model {width}")
-        if self.rejector.score == "not_other" and len(self.record["classes"]) != OTHER_INDEX + 1:
-            raise InputError("the rejector's not_other score needs a model with an `other` class")
+        self.check_score(self.rejector.score)
+
+    def check_score(self, score: str) -> None:
+        """Refuse an open-set score (model.openset) that this classifier cannot give."""
+        if score == "energy" and len(self.models) > 1:
+            raise InputError("the energy score reads one net's logits; an ensemble's are the "
+                             "logarithm of its mean probabilities (use max_softmax or mahalanobis)")
+        if score == "not_other" and len(self.record["classes"]) != OTHER_INDEX + 1:
+            raise InputError("the not_other score needs a model with an `other` class")
 
 
 

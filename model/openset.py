@@ -261,6 +261,7 @@ def fit_for_checkpoint(checkpoint, score: str, target: float = 0.05, size: int =
     check_score(score)
     _fraction("target", target)
     classifier = Classifier(checkpoint, rejector=None, symmetric=symmetric)
+    classifier.check_score(score)
     splits = {"val": size} | ({"train": size} if score == "mahalanobis" else {})
     data = generate(DatasetSpec.from_config(classifier.record["dataset"] | {"splits": splits}))
 

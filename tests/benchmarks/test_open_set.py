@@ -17,7 +17,8 @@ def test_families_trained_on_come_from_the_recipe():
 @pytest.mark.slow
 def test_every_family_is_measured_against_the_four_classes():
     classifier = Classifier("default", rejector=None)
-    assert default_scores(classifier) == ["max_softmax", "energy", "mahalanobis"]
+    # The shipped checkpoint is an ensemble: no energy score (model.inference.Classifier)
+    assert default_scores(classifier) == ["max_softmax", "mahalanobis"]
     results = measure(classifier, "default", ["max_softmax"], 0.1, 24, 6, ["torus", "bowl"], 0,
                       np.zeros((0, 30, 30, 30), np.uint8))
     row = results["max_softmax"]

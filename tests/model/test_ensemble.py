@@ -6,6 +6,7 @@ import jax
 import numpy as np
 import pytest
 from flax import nnx
+from scipy.special import softmax
 
 from model import checkpoint as ckpt
 from model.ensemble import make_ensemble
@@ -43,7 +44,7 @@ def _grids(count: int) -> np.ndarray:
     return np.stack([ball, box, speckle][:count])
 
 
-def test_an_ensemble_averages_its_members_logits_and_sets_their_features_side_by_side(
+def test_an_ensemble_averages_its_members_probabilities_and_sets_their_features_side_by_side(
         members, tmp_path):
     first, second, _ = members
     metrics = make_ensemble(tmp_path / "both", [first, second], test_size=8)
@@ -55,15 +56,29 @@ def test_an_ensemble_averages_its_members_logits_and_sets_their_features_side_by
 
     grids = _grids(3)
     for symmetric in (False, True):
-        one, two = (Classifier(m, rejector=None, symmetric=symmetric).activations(grids)
-                    for m in (first, second))
-        assert not np.allclose(one[0], two[0], atol=1e-2)  # the members differ
+        one, two = (Classifier(m, rejector=None, symmetric=symmetric) for m in (first, second))
+        assert not np.allclose(one.grids(grids), two.grids(grids), atol=1e-2)  # they differ
         both = Classifier(tmp_path / "both", rejector=None, symmetric=symmetric)
+        mean = (one.grids(grids) + two.grids(grids)) / 2
+        assert np.allclose(both.grids(grids), mean, atol=1e-6)
         logits, features = both.activations(grids)
-        assert np.allclose(logits, (one[0] + two[0]) / 2, atol=1e-5)
-        assert np.array_equal(features, np.concatenate([one[1], two[1]], axis=1))
-        assert np.allclose(both.grids(grids).sum(axis=1), 1)
+        assert np.allclose(softmax(logits, axis=1), mean, atol=1e-6)
+        assert np.array_equal(features, np.concatenate([one.activations(grids)[1],
+                                                        two.activations(grids)[1]], axis=1))
     assert both.record["members"] == 2
+
+
+def test_each_member_weighs_alike_and_an_ensemble_has_no_energy_score(members, tmp_path):
+    """A member listed twice counts twice in the mean; the energy score needs one net's logits."""
+    first, second, _ = members
+    make_ensemble(tmp_path / "three", [first, second, first], test_size=4)
+    both = Classifier(tmp_path / "three", rejector=None, symmetric=False)
+    one, two = (Classifier(m, rejector=None, symmetric=False) for m in (first, second))
+    grids = _grids(3)
+    assert np.allclose(both.grids(grids), (2 * one.grids(grids) + two.grids(grids)) / 3,
+                       atol=1e-6)
+    with pytest.raises(InputError, match="energy score reads one net's logits"):
+        Classifier(tmp_path / "three", rejector=Rejector("energy", 0.0, 0.05, symmetric=True))
 
 
 def test_a_rejector_must_have_the_ensembles_feature_width(members, tmp_path):

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 from scipy.special import softmax
 
+from model.checkpoint import member_folders
 from model.inference import Classifier
 from model.openset import Rejector
 from model.symmetry import all_symmetries
@@ -30,9 +31,11 @@ def test_a_symmetric_classifier_gives_every_symmetric_copy_the_same_probabilitie
 
 
 def test_symmetric_probabilities_are_the_softmax_of_the_copies_mean_logits(views):
-    plain, voxels = views
+    _, voxels = views
+    net = member_folders("default")[0]  # one net: an ensemble then averages its members
+    plain = Classifier(net, rejector=None, symmetric=False)
     logits = np.mean([plain.activations(copy)[0] for copy in all_symmetries(voxels)], axis=0)
-    symmetric = Classifier("default", rejector=None)
+    symmetric = Classifier(net, rejector=None)
     assert np.allclose(symmetric.activations(voxels)[0], logits, atol=1e-4)
     assert np.allclose(symmetric.grids(voxels), softmax(logits, axis=1), atol=1e-5)
 

@@ -123,7 +123,8 @@ def test_a_rejector_fitted_for_a_checkpoint_is_loaded_beside_it(checkpoint_copy,
                       "target=0.1", "size=24", cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     saved = Rejector.load(checkpoint_copy / REJECTOR_FILE)
-    assert saved.score == "mahalanobis" and saved.gaussians.means.shape == (4, 180)
+    width = 180 * len(Classifier(checkpoint_copy, rejector=None).models)  # side by side
+    assert saved.score == "mahalanobis" and saved.gaussians.means.shape == (4, width)
     assert saved.symmetric  # fitted as the classifier reads it by default
 
     speckle = (np.random.default_rng(0).random((3, 30, 30, 30)) < 0.05).astype(np.uint8)
@@ -135,7 +136,7 @@ def test_a_rejector_fitted_for_a_checkpoint_is_loaded_beside_it(checkpoint_copy,
 
     narrow = Rejector("mahalanobis", 0.0, 0.05, Gaussians(np.zeros((4, 3)), np.eye(3)),
                       symmetric=True)
-    with pytest.raises(InputError, match="Gaussians have 3 features, the model 180"):
+    with pytest.raises(InputError, match=f"Gaussians have 3 features, the model {width}"):
         Classifier(checkpoint_copy, rejector=narrow)
     failed = run_module("model.openset", f"checkpoint={checkpoint_copy}", "score=entropy",
                         cwd=tmp_path)

@@ -281,9 +281,9 @@ def test_a_checkpoint_overwritten_in_place_is_named_on_resume(smoke_run, tmp_pat
 def test_a_truncated_checkpoint_is_named_by_load_classifier(smoke_run, tmp_path, checkpoint):
     if checkpoint == "smoke":  # with checksums
         folder = _copy_run(smoke_run, tmp_path) / "checkpoints" / "best"
-    else:  # older, without checksums: Orbax's own error, in one line
+    else:  # the shipped ensemble's first member
         folder = tmp_path / "default"
-        shutil.copytree(ckpt.PRETRAINED / "default", folder)
+        shutil.copytree(ckpt.member_folders("default")[0], folder)
     damaged = _largest_file(folder)
     os.truncate(damaged, damaged.stat().st_size // 2)
     with pytest.raises(InputError, match=str(folder)) as error:
