@@ -203,7 +203,6 @@ class Classifier:
             raise InputError("the not_other score needs a model with an `other` class")
 
 
-
 def agreed_record(records) -> dict:
     """The record a classifier reads: its one checkpoint's, or an ensemble's first member's with
     `members` (their count), once the members are found to read the same grids into the same
