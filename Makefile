@@ -77,8 +77,8 @@ study-%: setup
 	  docs/results/$*/
 
 # The shipped checkpoint, model/pretrained/default: an ensemble of three thesis nets (README,
-# "The shipped checkpoint"), each trained unless exported already (about 5 CPU hours on 2 cores
-# in all), then assembled and scored (model.ensemble), replacing the folder whole.
+# "Training"), each trained unless exported already (about 4 hours on 2 cores in all), then
+# assembled and scored (model.ensemble), replacing the folder whole.
 MEMBERS := robust_s0 full_s1 clean48000_s1
 MEMBER_robust_s0 := experiment=pretrained
 MEMBER_full_s1 := experiment=pretrained randomize=full seed=1
