@@ -8,7 +8,7 @@ import numpy as np
 from evaluation.harness import SceneCache
 from evaluation.labels import OTHER, read_manifest
 from model.inference import Classifier
-from model.openset import LOGIT_SCORES, OTHER_INDEX, auroc, fit_for_checkpoint
+from model.openset import OTHER_INDEX, SCORES, auroc, fit_for_checkpoint
 from pipeline.scene import PipelineSpec
 from shapes.dataset import DatasetSpec, generate
 from shapes.kinds import NEGATIVES, get_negative
@@ -26,13 +26,9 @@ def trained_families(record: dict) -> set[str]:
 
 
 def default_scores(classifier: Classifier) -> list[str]:
-    """Every score the classifier has: not_other for a model with an `other` class, energy for
-    one net (not an ensemble)."""
-    names = [name for name in LOGIT_SCORES if name != "not_other"
-             and (name != "energy" or len(classifier.models) == 1)]
-    if len(classifier.record["classes"]) > OTHER_INDEX:
-        names.insert(0, "not_other")
-    return [*names, "mahalanobis"]
+    """Every score the classifier can give (Classifier.score_refusal), not_other first."""
+    order = ["not_other", *(name for name in SCORES if name != "not_other")]
+    return [name for name in order if classifier.score_refusal(name) is None]
 
 
 def measure(classifier: Classifier, checkpoint, scores, target: float, size: int,

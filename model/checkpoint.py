@@ -88,19 +88,23 @@ def resolve(checkpoint) -> Path:
     path = PRETRAINED / "default" if str(checkpoint) == "default" else Path(checkpoint)
     if (path / "checkpoints" / "best").is_dir():
         path = path / "checkpoints" / "best"
-    if (path / ENSEMBLE_FILE).is_file():
+    if is_ensemble(path):
         return path
     if latest_step(path) is None:
         raise InputError(f"no checkpoint in {path}")
     return path
 
 
+def is_ensemble(folder: Path) -> bool:
+    return (folder / ENSEMBLE_FILE).is_file()
+
+
 def member_folders(checkpoint) -> list[Path]:
     """The checkpoint folders a name stands for: its own, or the members its ensemble lists."""
     folder = resolve(checkpoint)
-    listing = folder / ENSEMBLE_FILE
-    if not listing.is_file():
+    if not is_ensemble(folder):
         return [folder]
+    listing = folder / ENSEMBLE_FILE
     try:
         members = json.loads(listing.read_text())["members"]
     except (OSError, ValueError, KeyError, TypeError) as error:
@@ -111,7 +115,7 @@ def member_folders(checkpoint) -> list[Path]:
         raise InputError(f"{listing}: `members` must be a non-empty list of folders")
     folders = [resolve(folder / member) for member in members]
     for member in folders:
-        if (member / ENSEMBLE_FILE).is_file():
+        if is_ensemble(member):
             raise InputError(f"{listing}: its member {member} is an ensemble itself")
     return folders
 
@@ -125,7 +129,7 @@ def load_members(checkpoint="default", conv: str = "auto") -> list[tuple[nnx.Mod
 def load_classifier(checkpoint="default", conv: str = "auto") -> tuple[nnx.Module, dict]:
     """The trained model of a checkpoint (in eval mode) and its record."""
     folder = resolve(checkpoint)
-    if (folder / ENSEMBLE_FILE).is_file():
+    if is_ensemble(folder):
         raise InputError(f"{folder} is an ensemble: read it with model.inference.Classifier")
     return _load(folder, conv)
 

@@ -21,9 +21,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-import numpy as np
-
-from model.checkpoint import ENSEMBLE_FILE, member_folders, resolve
+from model.checkpoint import ENSEMBLE_FILE, is_ensemble, resolve
 from model.inference import Classifier, versions
 from model.metrics import score
 from shapes import InputError
@@ -33,9 +31,9 @@ from shapes.dataset import DatasetSpec, generate
 METRICS = "metrics.json"
 
 
-def member_metrics(checkpoint) -> dict | None:
-    """The metrics.json a checkpoint was exported or trained with, if any."""
-    folder = resolve(checkpoint)
+def member_metrics(folder: Path) -> dict | None:
+    """The metrics.json a checkpoint folder (as `resolve` gives it) was exported or trained with,
+    if any."""
     for path in (folder / METRICS, folder.parent.parent / METRICS):  # an export, a run's best
         if path.is_file():
             return json.loads(path.read_text())
@@ -53,21 +51,22 @@ def make_ensemble(out, members: list, test_size: int | None = None,
         raise InputError(f"an ensemble needs at least two members, got {len(members)}")
     folders = [resolve(member) for member in members]
     for folder in folders:
-        if member_folders(folder) != [folder]:
+        if is_ensemble(folder):
             raise InputError(f"{folder} is an ensemble: name its members instead")
+    recorded = [member_metrics(folder) for folder in folders]
     out.parent.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
     try:
         names = [f"member_{index}" for index in range(len(folders))]
-        for name, member, folder in zip(names, members, folders, strict=True):
+        for name, folder, metrics in zip(names, folders, recorded, strict=True):
             shutil.copytree(folder, staging / name)
-            metrics = member_metrics(member)
             if metrics is not None:
                 write_json(staging / name / METRICS, metrics)
         (staging / ENSEMBLE_FILE).write_text(json.dumps({"members": names}))
         metrics = _scored(staging, test_size) | {
-            "members": [{"source": str(member), "test_accuracy": (member_metrics(member) or {})
-                         .get("test_accuracy")} for member in members]}
+            "members": [{"source": str(member), "test_accuracy": (metrics or {})
+                         .get("test_accuracy")} for member, metrics in zip(members, recorded,
+                                                                             strict=True)]}
         write_json(staging / METRICS, metrics)
         replace_folder(staging, out)
     except BaseException:
@@ -79,21 +78,22 @@ def make_ensemble(out, members: list, test_size: int | None = None,
 def _scored(folder: Path, test_size: int | None) -> dict:
     """The ensemble's accuracy on its recipe's test split, each grid read once and over the
     symmetries."""
-    plain = Classifier(folder, rejector=None, symmetric=False)
-    recipe = plain.record["dataset"]
+    classifier = Classifier(folder, rejector=None, symmetric=False)
+    recipe = classifier.record["dataset"]
     size = test_size or recipe["splits"]["test"]
     split = generate(DatasetSpec.from_config(recipe | {"splits": {"test": size}}))["test"]
-    once = score(plain.grids(split.voxels), split.labels)
-    symmetric = Classifier(folder, rejector=None).grids(split.voxels)
+    once = score(classifier.grids(split.voxels), split.labels)
+    classifier.symmetric = True  # the same members, read over the symmetries
+    symmetric = score(classifier.grids(split.voxels), split.labels)
     return {"test_accuracy": once["accuracy"], "confusion": once["confusion"],
-            "test_accuracy_symmetric": float(np.mean(symmetric.argmax(axis=1) == split.labels)),
-            "test_size": size, "classes": plain.record["classes"], "versions": versions()}
+            "test_accuracy_symmetric": symmetric["accuracy"], "test_size": size,
+            "classes": classifier.record["classes"], "versions": versions()}
 
 
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description="Make an ensemble of trained classifiers "
                                      "(model.ensemble's docstring).")
-    parser.add_argument("out", help="the ensemble's folder (must not exist)")
+    parser.add_argument("out", help="the ensemble's folder (one that exists: with --replace)")
     parser.add_argument("members", nargs="+", help="checkpoints: run folders, exports, paths")
     parser.add_argument("--test-size", type=int, default=None,
                         help="test shapes to score it on (default: the first member's recipe's)")

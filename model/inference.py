@@ -196,11 +196,18 @@ class Classifier:
 
     def check_score(self, score: str) -> None:
         """Refuse an open-set score (model.openset) that this classifier cannot give."""
+        refusal = self.score_refusal(score)
+        if refusal:
+            raise InputError(refusal)
+
+    def score_refusal(self, score: str) -> str | None:
+        """Why this classifier cannot give an open-set score, or None where it can."""
         if score == "energy" and len(self.models) > 1:
-            raise InputError("the energy score reads one net's logits; an ensemble's are the "
-                             "logarithm of its mean probabilities (use max_softmax or mahalanobis)")
+            return ("the energy score reads one net's logits; an ensemble's are the logarithm of "
+                    "its mean probabilities (use max_softmax or mahalanobis)")
         if score == "not_other" and len(self.record["classes"]) != OTHER_INDEX + 1:
-            raise InputError("the not_other score needs a model with an `other` class")
+            return "the not_other score needs a model with an `other` class"
+        return None
 
 
 def agreed_record(records) -> dict:
