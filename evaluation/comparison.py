@@ -19,10 +19,10 @@ import yaml
 from jax.tree_util import tree_leaves as jax_leaves
 
 from evaluation import open_set, report, robustness
-from evaluation.harness import SceneCache, classify_objects, config_paths, progress, recipe_split
+from evaluation.harness import SceneCache, classify_objects, config_paths, progress
 from evaluation.labels import OTHER, read_manifest
 from evaluation.metrics import per_class, summary
-from model.inference import Classifier
+from model.inference import Classifier, recipe_split
 from model.openset import SCORES
 from pipeline.geometric import GEOMETRIC
 from pipeline.scene import PipelineSpec

@@ -22,15 +22,13 @@ from evaluation.labels import (
     read_manifest,
 )
 from evaluation.metrics import (
-    calibration,
-    fit_temperature,
     grasp_metrics,
     match,
     object_metrics,
     scene_metrics,
     summary,
 )
-from model.inference import versions
+from model.inference import calibrate, recipe_split, versions
 from pipeline.classify import classify_object, load_classifier, up_frame
 from pipeline.io import Cloud, read_cloud
 from pipeline.scene import PipelineSpec, SegmentedScene, downsample, process_segmented, segment
@@ -101,16 +99,6 @@ def progress(unit):
     from tqdm import tqdm
 
     return lambda items: tqdm(items, unit=unit, disable=not sys.stderr.isatty())
-
-
-def calibrate(classifier, size: int) -> dict:
-    """Fit the classifier's temperature on its recipe's validation split."""
-    split = recipe_split(classifier.record, "val", size)
-    raw = classifier.grids(split.voxels)
-    classifier.temperature = fit_temperature(np.log(np.maximum(raw, 1e-30)), split.labels)
-    return {"temperature": classifier.temperature, "n": len(split.labels),
-            "ece_before": calibration(raw, split.labels)["ece"],
-            "ece_after": calibration(classifier.grids(split.voxels), split.labels)["ece"]}
 
 
 def score_splits(classifier, paths: list[Path], size: int) -> dict:
@@ -249,17 +237,6 @@ def grasp_columns(item: dict | None) -> dict:
     proposed = (candidates["best_failed"] or "passed") if candidates["tried"] else ""
     return {"grasp": "accepted" if grasp else rejected["reason"], "proposed": proposed,
             "tried": candidates["tried"], "pads": "+".join(grasp["pads"]) if grasp else ""}
-
-
-def recipe_split(record: dict, split: str, size: int):
-    """`size` shapes of a split of the dataset recipe a checkpoint was trained on (the training
-    split never: the splits are disjoint random streams)."""
-    from shapes.dataset import DatasetSpec, generate
-
-    if split == "train":
-        raise InputError("evaluating on the training split would not measure anything")
-    spec = DatasetSpec.from_config(record["dataset"] | {"splits": {split: size}})
-    return generate(spec)[split]
 
 
 def synthetic_scenes(count: int, seed: int, spec: PipelineSpec) -> list[LabelledScene]:

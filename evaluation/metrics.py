@@ -1,5 +1,5 @@
 """The figures published from an evaluation: matching clusters to labelled objects, confusion,
-precision/recall/F1, calibration and temperature scaling, and the summaries of objects and scenes.
+precision/recall/F1 (calibration from model.metrics), and the summaries of objects and scenes.
 """
 
 from dataclasses import dataclass
@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from evaluation.labels import OTHER
-from model.metrics import confusion_matrix
+from model.metrics import calibration, confusion_matrix
 from pipeline.classify import UNKNOWN
 from shapes import CLASSES
 
@@ -89,38 +89,6 @@ def per_class(matrix: np.ndarray, labels=CLASSES) -> dict:
         out[name] = {"precision": float(precision), "recall": float(recall), "f1": float(f1),
                      "n": int(support)}
     return out
-
-
-def calibration(probabilities: np.ndarray, labels: np.ndarray, bins: int = 10) -> dict:
-    """Expected calibration error over equal-width confidence bins, and the bins (for a
-    reliability diagram): lower edge, count, mean confidence, accuracy."""
-    probabilities, labels = np.asarray(probabilities), np.asarray(labels)
-    confidence = probabilities.max(axis=1)
-    right = probabilities.argmax(axis=1) == labels
-    which = np.minimum((confidence * bins).astype(int), bins - 1)
-    table, ece = [], 0.0
-    for b in range(bins):
-        mine = which == b
-        if mine.any():
-            gap = abs(confidence[mine].mean() - right[mine].mean())
-            ece += mine.mean() * gap
-            table.append({"low": b / bins, "n": int(mine.sum()),
-                          "confidence": float(confidence[mine].mean()),
-                          "accuracy": float(right[mine].mean())})
-    return {"ece": float(ece), "bins": table}
-
-
-def fit_temperature(logits: np.ndarray, labels: np.ndarray) -> float:
-    """The temperature T minimising the negative log-likelihood of softmax(logits / T)."""
-    from scipy.optimize import minimize_scalar
-    from scipy.special import log_softmax
-
-    logits, labels = np.asarray(logits, float), np.asarray(labels)
-
-    def nll(log_t):
-        return -log_softmax(logits / np.exp(log_t), axis=1)[np.arange(len(labels)), labels].mean()
-
-    return float(np.exp(minimize_scalar(nll, bounds=(-3, 3), method="bounded").x))
 
 
 def summary(true: list[str], predicted: list[str], probabilities: np.ndarray,

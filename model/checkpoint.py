@@ -12,6 +12,11 @@ before checksums were recorded are restored unchecked.
 An ensemble's folder holds `ensemble.json` instead, listing its members' checkpoint folders
 (relative to it; model.ensemble makes one): `load_members` loads them all, and
 `model.inference.Classifier` averages their probabilities.
+
+Any checkpoint folder may hold `calibration.json` beside it: the temperature fitted on its
+recipe's validation split (model.inference.calibrate), which `Classifier` applies unless told
+another. model.ensemble writes one for every ensemble, whose mean probabilities are less sure
+than any member's.
 """
 
 import hashlib
@@ -30,6 +35,7 @@ PRETRAINED = Path(__file__).parent / "pretrained"
 CHECKSUMS = "checksums.json"
 ITEMS = ("state", "record")  # the folders of a step that Orbax restores from
 ENSEMBLE_FILE = "ensemble.json"
+CALIBRATION_FILE = "calibration.json"
 logging.getLogger("absl").setLevel(logging.WARNING)  # Orbax reports every save at INFO
 
 
@@ -118,6 +124,22 @@ def member_folders(checkpoint) -> list[Path]:
         if is_ensemble(member):
             raise InputError(f"{listing}: its member {member} is an ensemble itself")
     return folders
+
+
+def stored_temperature(checkpoint) -> float:
+    """The temperature in the `calibration.json` of a checkpoint's folder; 1 where it has none."""
+    listing = resolve(checkpoint) / CALIBRATION_FILE
+    if not listing.is_file():
+        return 1.0
+    try:
+        temperature = json.loads(listing.read_text())["temperature"]
+    except (OSError, ValueError, KeyError, TypeError) as error:
+        raise InputError(f"{listing}: unreadable calibration ({type(error).__name__}: {error})"
+                         ) from None
+    if isinstance(temperature, bool) or not isinstance(temperature, int | float) or not (
+            0 < temperature < float("inf")):
+        raise InputError(f"{listing}: temperature must be a positive number, got {temperature!r}")
+    return float(temperature)
 
 
 def load_members(checkpoint="default", conv: str = "auto") -> list[tuple[nnx.Module, dict]]:

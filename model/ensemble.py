@@ -2,15 +2,20 @@
 (model.inference.Classifier averages the members' probabilities, as the deep ensembles of
 Lakshminarayanan et al. 2017 do).
 
-    python -m model.ensemble OUT MEMBER [MEMBER ...] [--test-size N] [--replace]
+    python -m model.ensemble OUT MEMBER [MEMBER ...] [--test-size N] [--calibration-size N]
+                             [--replace]
 
 copies each MEMBER (a checkpoint as `checkpoint=` names one: a run folder, an export, a path) into
 OUT/member_<k> with its metrics.json, checks that the members read the same grids into the same
-classes, scores the ensemble on the first member's recipe's test split, and writes OUT's
-metrics.json and ensemble.json (model.checkpoint.ENSEMBLE_FILE). OUT is assembled beside itself
+classes, scores the ensemble on the first member's recipe's test split, fits its temperature on
+that recipe's validation split and writes OUT's metrics.json, ensemble.json
+(model.checkpoint.ENSEMBLE_FILE) and calibration.json (model.checkpoint.CALIBRATION_FILE: the
+mean of several nets' probabilities is less sure than each net, so the ensemble carries the
+temperature that makes it as sure as it is right, and every reader applies it, the scene
+pipeline's confidence loop included). OUT is assembled beside itself
 and renamed into place, so it is whole or absent; an OUT that exists is refused, or with
 `--replace` replaced whole (its members may be among the MEMBERs: they are copied first). The
-first member's recipe is the ensemble's: its test split, its validation split for a temperature
+first member's recipe is the ensemble's: its test split, its validation split for the temperature
 or a rejector.
 """
 
@@ -21,14 +26,15 @@ import sys
 import tempfile
 from pathlib import Path
 
-from model.checkpoint import ENSEMBLE_FILE, is_ensemble, resolve
-from model.inference import Classifier, versions
+from model.checkpoint import CALIBRATION_FILE, ENSEMBLE_FILE, is_ensemble, resolve
+from model.inference import Classifier, calibrate, versions
 from model.metrics import score
 from shapes import InputError
 from shapes.atomic import replace_folder, write_json
 from shapes.dataset import DatasetSpec, generate
 
 METRICS = "metrics.json"
+CALIBRATION_SIZE = 800  # validation shapes, as evaluate.py fits its temperature on
 
 
 def member_metrics(folder: Path) -> dict | None:
@@ -41,7 +47,7 @@ def member_metrics(folder: Path) -> dict | None:
 
 
 def make_ensemble(out, members: list, test_size: int | None = None,
-                  replace: bool = False) -> dict:
+                  calibration_size: int = CALIBRATION_SIZE, replace: bool = False) -> dict:
     """Make `out` an ensemble of the checkpoints `members` (see the module docstring); returns its
     metrics."""
     out = Path(out)
@@ -63,11 +69,12 @@ def make_ensemble(out, members: list, test_size: int | None = None,
             if metrics is not None:
                 write_json(staging / name / METRICS, metrics)
         (staging / ENSEMBLE_FILE).write_text(json.dumps({"members": names}))
-        metrics = _scored(staging, test_size) | {
+        metrics = _scored(staging, test_size, calibration_size) | {
             "members": [{"source": str(member), "test_accuracy": (metrics or {})
                          .get("test_accuracy")} for member, metrics in zip(members, recorded,
                                                                              strict=True)]}
         write_json(staging / METRICS, metrics)
+        write_json(staging / CALIBRATION_FILE, metrics["calibration"])
         replace_folder(staging, out)
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)
@@ -75,9 +82,9 @@ def make_ensemble(out, members: list, test_size: int | None = None,
     return metrics
 
 
-def _scored(folder: Path, test_size: int | None) -> dict:
+def _scored(folder: Path, test_size: int | None, calibration_size: int) -> dict:
     """The ensemble's accuracy on its recipe's test split, each grid read once and over the
-    symmetries."""
+    symmetries, and its temperature (read over the symmetries, as every reader does)."""
     classifier = Classifier(folder, rejector=None, symmetric=False)
     recipe = classifier.record["dataset"]
     size = test_size or recipe["splits"]["test"]
@@ -87,6 +94,7 @@ def _scored(folder: Path, test_size: int | None) -> dict:
     symmetric = score(classifier.grids(split.voxels), split.labels)
     return {"test_accuracy": once["accuracy"], "confusion": once["confusion"],
             "test_accuracy_symmetric": symmetric["accuracy"], "test_size": size,
+            "calibration": calibrate(classifier, calibration_size),
             "classes": classifier.record["classes"], "versions": versions()}
 
 
@@ -97,17 +105,24 @@ def main(argv=None) -> None:
     parser.add_argument("members", nargs="+", help="checkpoints: run folders, exports, paths")
     parser.add_argument("--test-size", type=int, default=None,
                         help="test shapes to score it on (default: the first member's recipe's)")
+    parser.add_argument("--calibration-size", type=int, default=CALIBRATION_SIZE,
+                        help="validation shapes its temperature is fitted on (default: "
+                        f"{CALIBRATION_SIZE})")
     parser.add_argument("--replace", action="store_true", help="replace OUT if it exists")
     args = parser.parse_args(argv)
     try:
-        if args.test_size is not None and args.test_size <= 0:
-            raise InputError(f"--test-size must be positive, got {args.test_size}")
-        metrics = make_ensemble(args.out, args.members, args.test_size, args.replace)
+        for flag, value in (("--test-size", args.test_size),
+                            ("--calibration-size", args.calibration_size)):
+            if value is not None and value <= 0:
+                raise InputError(f"{flag} must be positive, got {value}")
+        metrics = make_ensemble(args.out, args.members, args.test_size, args.calibration_size,
+                                args.replace)
     except InputError as error:
         sys.exit(f"error: {error}")
     print(f"{args.out}: {len(args.members)} members, test accuracy {metrics['test_accuracy']:.4f} "
           f"read once, {metrics['test_accuracy_symmetric']:.4f} over the symmetries "
-          f"({metrics['test_size']} shapes)")
+          f"({metrics['test_size']} shapes), temperature "
+          f"{metrics['calibration']['temperature']:.3f}")
 
 
 if __name__ == "__main__":

@@ -10,7 +10,10 @@ eight symmetries training draws from (model.symmetry): on the checkpoint shipped
 December 2026 that took the real objects of ../shared/real from 0.939 to 0.956 and their
 calibration error from 0.061 to 0.044, for eight times the inference. A checkpoint that is an
 ensemble (model.ensemble) is read as one classifier: its members' probabilities averaged, their
-features side by side. Nothing here depends on training code.
+features side by side. Its probabilities are softened by a temperature: the one stored beside
+the checkpoint where there is one (model.checkpoint.CALIBRATION_FILE, as model.ensemble stores
+for an ensemble), 1 otherwise; `calibrate` fits it on the recipe's validation split. Nothing here
+depends on training code.
 """
 
 from pathlib import Path
@@ -22,6 +25,7 @@ from flax import nnx
 from scipy.special import softmax
 
 from model import symmetry
+from model.metrics import calibration, fit_temperature
 from model.openset import OTHER_INDEX, REJECTOR_FILE, Rejector
 from shapes import InputError
 from shapes.dataset import DATA_PACKAGES
@@ -30,7 +34,7 @@ from shapes.pointsets import grid_point_set, point_set
 from shapes.voxelize import VoxelSpec, voxelize
 
 MODEL_PACKAGES = ("jax", "jaxlib", "flax", "optax", "orbax-checkpoint", *DATA_PACKAGES)
-BESIDE = "beside"  # the rejector saved in the checkpoint's folder, if there is one
+BESIDE = "beside"  # the rejector or temperature saved in the checkpoint's folder, if there is one
 GRIDS = {"kind": "grids"}  # the input of checkpoints whose record does not name one
 SAMPLING_SEED = 0  # the point set of a cloud is drawn alike on every call
 
@@ -87,21 +91,28 @@ class Classifier:
     an optional rejector.
 
     `rejector`: a model.openset.Rejector, a path to a rejector.json, None (accept everything) or
-    "beside": the rejector.json in the checkpoint's folder where there is one. `symmetric`: the
+    "beside": the rejector.json in the checkpoint's folder where there is one. `temperature`: a
+    number, or "beside": the checkpoint's stored one (1 where none is). `symmetric`: the
     net's logits and features averaged over the eight symmetries of model.symmetry (a rejector
     must have been fitted the same way).
     """
 
-    def __init__(self, checkpoint="default", batch_size: int = 32, temperature: float = 1.0,
+    def __init__(self, checkpoint="default", batch_size: int = 32,
+                 temperature: float | str = BESIDE,
                  rejector: Rejector | str | Path | None = BESIDE, symmetric: bool = True):
-        from model.checkpoint import load_members, resolve
+        from model.checkpoint import load_members, resolve, stored_temperature
 
         self.models, records = zip(*load_members(checkpoint), strict=True)
         self.record = agreed_record(records)
         self.voxel = VoxelSpec(**self.record["dataset"]["voxel"])
         self.points = self.record.get("input", GRIDS).get("points")
         self.batch_size = batch_size
-        self.temperature = temperature
+        if temperature == BESIDE:
+            temperature = stored_temperature(checkpoint)
+        if isinstance(temperature, bool) or not isinstance(temperature, int | float) or not (
+                0 < temperature < float("inf")):
+            raise InputError(f"temperature must be a positive number, got {temperature!r}")
+        self.temperature = float(temperature)
         if not isinstance(symmetric, bool):
             raise InputError(f"symmetric must be true or false, got {symmetric!r}")
         self.symmetric = symmetric
@@ -208,6 +219,30 @@ class Classifier:
         if score == "not_other" and len(self.record["classes"]) != OTHER_INDEX + 1:
             return "the not_other score needs a model with an `other` class"
         return None
+
+
+def recipe_split(record: dict, split: str, size: int):
+    """`size` shapes of a split of the dataset recipe a checkpoint was trained on (the training
+    split never: the splits are disjoint random streams)."""
+    from shapes.dataset import DatasetSpec, generate
+
+    if split == "train":
+        raise InputError("evaluating on the training split would not measure anything")
+    spec = DatasetSpec.from_config(record["dataset"] | {"splits": {split: size}})
+    return generate(spec)[split]
+
+
+def calibrate(classifier: Classifier, size: int) -> dict:
+    """Fit the classifier's temperature on `size` shapes of its recipe's validation split (the
+    temperature it had is replaced, not refined); returns it with the calibration error before
+    and after."""
+    split = recipe_split(classifier.record, "val", size)
+    classifier.temperature = 1.0
+    raw = classifier.grids(split.voxels)
+    classifier.temperature = fit_temperature(np.log(np.maximum(raw, 1e-30)), split.labels)
+    return {"temperature": classifier.temperature, "n": len(split.labels),
+            "ece_before": calibration(raw, split.labels)["ece"],
+            "ece_after": calibration(classifier._soften(raw), split.labels)["ece"]}
 
 
 def agreed_record(records) -> dict:

@@ -1,4 +1,5 @@
-"""Scores of class predictions: the confusion matrix, accuracy and loss, and the matrix as text.
+"""Scores of class predictions: the confusion matrix, accuracy and loss, calibration error and
+temperature scaling, and the matrix as text.
 
 The one confusion matrix of the project (rows: true class, columns: predicted); training,
 evaluation and the reports all take it from here.
@@ -25,6 +26,38 @@ def score(probabilities: np.ndarray, labels: np.ndarray) -> dict:
     return {"accuracy": float((predicted == labels).mean()),
             "loss": float(-np.log(np.clip(picked, 1e-12, 1)).mean()),
             "confusion": confusion_matrix(labels, predicted, probabilities.shape[1]).tolist()}
+
+
+def calibration(probabilities: np.ndarray, labels: np.ndarray, bins: int = 10) -> dict:
+    """Expected calibration error over equal-width confidence bins, and the bins (for a
+    reliability diagram): lower edge, count, mean confidence, accuracy."""
+    probabilities, labels = np.asarray(probabilities), np.asarray(labels)
+    confidence = probabilities.max(axis=1)
+    right = probabilities.argmax(axis=1) == labels
+    which = np.minimum((confidence * bins).astype(int), bins - 1)
+    table, ece = [], 0.0
+    for b in range(bins):
+        mine = which == b
+        if mine.any():
+            gap = abs(confidence[mine].mean() - right[mine].mean())
+            ece += mine.mean() * gap
+            table.append({"low": b / bins, "n": int(mine.sum()),
+                          "confidence": float(confidence[mine].mean()),
+                          "accuracy": float(right[mine].mean())})
+    return {"ece": float(ece), "bins": table}
+
+
+def fit_temperature(logits: np.ndarray, labels: np.ndarray) -> float:
+    """The temperature T minimising the negative log-likelihood of softmax(logits / T)."""
+    from scipy.optimize import minimize_scalar
+    from scipy.special import log_softmax
+
+    logits, labels = np.asarray(logits, float), np.asarray(labels)
+
+    def nll(log_t):
+        return -log_softmax(logits / np.exp(log_t), axis=1)[np.arange(len(labels)), labels].mean()
+
+    return float(np.exp(minimize_scalar(nll, bounds=(-3, 3), method="bounded").x))
 
 
 def confusion_table(confusion, classes=CLASSES) -> str:

@@ -5,9 +5,7 @@ import pytest
 
 from evaluation.labels import camera_up, object_points, parse_labels, read_manifest
 from evaluation.metrics import (
-    calibration,
     confusion,
-    fit_temperature,
     grasp_metrics,
     match,
     object_metrics,
@@ -88,25 +86,6 @@ def test_confusion_and_per_class_figures():
                                "n": 2}
     assert figures["cylinder"]["precision"] == 0.5 and figures["cylinder"]["recall"] == 1.0
     assert figures["cone"]["n"] == 0 and np.isnan(figures["cone"]["recall"])
-
-
-def test_calibration_error_of_known_bins():
-    # Two bins: confidence 0.95 right half the time, 0.65 always right.
-    probabilities = np.array([[0.95, 0.05]] * 4 + [[0.35, 0.65]] * 4)
-    labels = np.array([0, 0, 1, 1, 1, 1, 1, 1])
-    result = calibration(probabilities, labels)
-    assert result["ece"] == pytest.approx(0.5 * 0.45 + 0.5 * 0.35)
-    assert [(b["low"], b["n"], b["accuracy"]) for b in result["bins"]] == [(0.6, 4, 1.0),
-                                                                           (0.9, 4, 0.5)]
-
-
-def test_temperature_softens_overconfident_logits():
-    rng = np.random.default_rng(0)
-    logits = rng.normal(0, 2, (4000, 4))
-    chances = np.exp(logits) / np.exp(logits).sum(axis=1, keepdims=True)
-    labels = np.array([rng.choice(4, p=p) for p in chances])  # calibrated at T = 1
-    assert fit_temperature(logits, labels) == pytest.approx(1, rel=0.1)
-    assert fit_temperature(3 * logits, labels) == pytest.approx(3, rel=0.1)
 
 
 def test_camera_up_follows_the_optical_frame():

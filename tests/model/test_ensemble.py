@@ -1,6 +1,8 @@
-"""model.ensemble: several checkpoints read as one classifier, their logits averaged."""
+"""model.ensemble: several checkpoints read as one classifier, their probabilities averaged and
+softened by the temperature stored with them."""
 
 import json
+import shutil
 
 import jax
 import numpy as np
@@ -10,8 +12,9 @@ from scipy.special import softmax
 
 from model import checkpoint as ckpt
 from model.ensemble import make_ensemble
-from model.inference import Classifier
+from model.inference import Classifier, calibrate
 from model.openset import Gaussians, Rejector
+from pipeline.classify import load_classifier
 from shapes import InputError
 from tests.helpers import run_module
 
@@ -47,7 +50,7 @@ def _grids(count: int) -> np.ndarray:
 def test_an_ensemble_averages_its_members_probabilities_and_sets_their_features_side_by_side(
         members, tmp_path):
     first, second, _ = members
-    metrics = make_ensemble(tmp_path / "both", [first, second], test_size=8)
+    metrics = make_ensemble(tmp_path / "both", [first, second], test_size=8, calibration_size=8)
     assert json.loads((tmp_path / "both" / ckpt.ENSEMBLE_FILE).read_text()) == {
         "members": ["member_0", "member_1"]}
     assert [m["source"] for m in metrics["members"]] == [str(first), str(second)]
@@ -58,7 +61,7 @@ def test_an_ensemble_averages_its_members_probabilities_and_sets_their_features_
     for symmetric in (False, True):
         one, two = (Classifier(m, rejector=None, symmetric=symmetric) for m in (first, second))
         assert not np.allclose(one.grids(grids), two.grids(grids), atol=1e-2)  # they differ
-        both = Classifier(tmp_path / "both", rejector=None, symmetric=symmetric)
+        both = Classifier(tmp_path / "both", temperature=1.0, rejector=None, symmetric=symmetric)
         mean = (one.grids(grids) + two.grids(grids)) / 2
         assert np.allclose(both.grids(grids), mean, atol=1e-6)
         logits, features = both.activations(grids)
@@ -71,8 +74,8 @@ def test_an_ensemble_averages_its_members_probabilities_and_sets_their_features_
 def test_each_member_weighs_alike_and_an_ensemble_has_no_energy_score(members, tmp_path):
     """A member listed twice counts twice in the mean; the energy score needs one net's logits."""
     first, second, _ = members
-    make_ensemble(tmp_path / "three", [first, second, first], test_size=4)
-    both = Classifier(tmp_path / "three", rejector=None, symmetric=False)
+    make_ensemble(tmp_path / "three", [first, second, first], test_size=4, calibration_size=8)
+    both = Classifier(tmp_path / "three", temperature=1.0, rejector=None, symmetric=False)
     one, two = (Classifier(m, rejector=None, symmetric=False) for m in (first, second))
     grids = _grids(3)
     assert np.allclose(both.grids(grids), (2 * one.grids(grids) + two.grids(grids)) / 3,
@@ -81,9 +84,40 @@ def test_each_member_weighs_alike_and_an_ensemble_has_no_energy_score(members, t
         Classifier(tmp_path / "three", rejector=Rejector("energy", 0.0, 0.05, symmetric=True))
 
 
+def test_an_ensemble_carries_its_temperature_and_every_reader_applies_it(members, tmp_path):
+    first, second, _ = members
+    metrics = make_ensemble(tmp_path / "both", [first, second], test_size=4, calibration_size=16)
+    stored = json.loads((tmp_path / "both" / ckpt.CALIBRATION_FILE).read_text())
+    assert stored == metrics["calibration"] and stored["n"] == 16
+    temperature = stored["temperature"]
+    assert temperature > 0 and temperature != pytest.approx(1, abs=1e-3)
+    grids = _grids(3)
+    raw = Classifier(tmp_path / "both", temperature=1.0, rejector=None).grids(grids)
+    read = Classifier(tmp_path / "both", rejector=None)
+    assert read.temperature == temperature
+    assert np.allclose(read.grids(grids), softmax(np.log(raw) / temperature, axis=1), atol=1e-5)
+    assert load_classifier(tmp_path / "both", None, True).temperature == temperature
+    # Refitting (evaluate.py's calibrate) starts from the raw probabilities, not the softened.
+    assert calibrate(read, 16)["temperature"] == pytest.approx(temperature, rel=1e-4)
+    assert Classifier(first, rejector=None).temperature == 1.0  # no calibration.json
+
+
+@pytest.mark.parametrize("stored, message", [
+    ("{", "unreadable calibration"),
+    ('{"temperature": -1}', "temperature must be a positive number, got -1"),
+    ('{"temperature": "hot"}', "temperature must be a positive number, got 'hot'"),
+])
+def test_a_broken_calibration_is_named_in_one_line(members, tmp_path, stored, message):
+    folder = shutil.copytree(members[0], tmp_path / "net")
+    (folder / ckpt.CALIBRATION_FILE).write_text(stored)
+    with pytest.raises(InputError, match=message) as error:
+        Classifier(folder, rejector=None)
+    assert "\n" not in str(error.value)
+
+
 def test_a_rejector_must_have_the_ensembles_feature_width(members, tmp_path):
     first, second, _ = members
-    make_ensemble(tmp_path / "both", [first, second], test_size=4)
+    make_ensemble(tmp_path / "both", [first, second], test_size=4, calibration_size=8)
     width = Classifier(first, rejector=None).activations(_grids(1))[1].shape[1]
     one_member = Rejector("mahalanobis", 0.0, 0.05, Gaussians(np.zeros((4, width)),
                                                               np.eye(width)), symmetric=True)
@@ -104,7 +138,8 @@ def test_members_that_read_other_grids_or_classes_are_refused(members, tmp_path)
         "voxel": record["dataset"]["voxel"] | {"scale": "magnify"}}}
     with pytest.raises(InputError, match="ensemble member 1 has voxel"):
         make_ensemble(tmp_path / "never", [first, _saved(tmp_path / "magnified", model,
-                                                         magnified)], test_size=4)
+                                                         magnified)],
+                      test_size=4, calibration_size=8)
     assert not (tmp_path / "never").exists()
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".never")] == []
 
@@ -125,7 +160,7 @@ def test_making_an_ensemble_refuses_what_it_cannot_make(members, tmp_path):
     first, second, _ = members
     with pytest.raises(InputError, match="at least two members"):
         make_ensemble(tmp_path / "one", [first])
-    make_ensemble(tmp_path / "both", [first, second], test_size=4)
+    make_ensemble(tmp_path / "both", [first, second], test_size=4, calibration_size=8)
     with pytest.raises(InputError, match="is an ensemble: name its members"):
         make_ensemble(tmp_path / "nested", [tmp_path / "both", first])
     with pytest.raises(InputError, match="is an ensemble: read it with"):
@@ -139,11 +174,11 @@ def test_making_an_ensemble_refuses_what_it_cannot_make(members, tmp_path):
 
 def test_an_ensemble_replaced_may_be_made_of_its_own_members(members, tmp_path):
     first, second, _ = members
-    make_ensemble(tmp_path / "both", [first, second], test_size=4)
+    make_ensemble(tmp_path / "both", [first, second], test_size=4, calibration_size=8)
     before = Classifier(tmp_path / "both", rejector=None).activations(_grids(2))[0]
     done = run_module("model.ensemble", str(tmp_path / "both"), str(tmp_path / "both" / "member_1"),
-                      str(tmp_path / "both" / "member_0"), "--test-size=4", "--replace",
-                      cwd=tmp_path)
+                      str(tmp_path / "both" / "member_0"), "--test-size=4",
+                      "--calibration-size=8", "--replace", cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     assert "2 members, test accuracy" in done.stdout
     after = Classifier(tmp_path / "both", rejector=None).activations(_grids(2))[0]
