@@ -33,7 +33,7 @@ def load_classifier(checkpoint="default", rejector=BESIDE,
                     symmetric: bool = True) -> Classifier | GeometricClassifier:
     """The geometric baseline for `checkpoint=geometric`, else the trained network of the
     checkpoint (`default`, a run folder or a checkpoint path) with its `rejector`, `symmetric` or
-    not (model.inference.Classifier)."""
+    not, softened by the temperature stored with it (model.inference.Classifier)."""
     if str(checkpoint) == GEOMETRIC:
         return GeometricClassifier(rejector)
     return Classifier(checkpoint, rejector=rejector, symmetric=symmetric)
