@@ -5,8 +5,9 @@ severities 1..5, the results voxelized with the classifier's settings (or the fa
     python -m benchmarks.robustness checkpoint=default [size=300] [seed=0] [families=[rim,noise]]
 
 Prints the accuracy table (a row per family, a column per severity, their mean and the family's
-ECE) and writes it with the severity tables into the run folder's table.md, and everything, with
-the accuracy per class, into robustness.json. The last line is
+ECE of the probabilities as the classifier gives them, with the temperature stored with the
+checkpoint) and writes it with the severity tables into the run folder's table.md, and
+everything, with the accuracy per class, into robustness.json. The last line is
 `clean_accuracy=X mean_corruption_accuracy=Y`, Y the mean over families of the mean over
 severities.
 """
@@ -67,16 +68,16 @@ def main(config: DictConfig) -> None:
         results = score(classifier, config.size, config.seed, config.families)
     except InputError as error:
         sys.exit(f"error: {error}")
-    results = {"checkpoint": str(config.checkpoint),
+    results = {"checkpoint": str(config.checkpoint), "temperature": classifier.temperature,
                "wall_s": round(time.perf_counter() - started, 1), **results}
     table = accuracy_table(results)
     run.mkdir(parents=True, exist_ok=True)
     write_json(run / "robustness.json", results)
     with atomic_path(run / "table.md") as tmp:
         tmp.write_text(f"Accuracy of checkpoint={results['checkpoint']} on {results['size']} "
-                       f"test shapes, corruption seed {results['seed']} "
-                       f"({results['wall_s']} s)\n\n{table}\n\nSeverities:\n\n"
-                       f"{severity_table(results)}\n\n{summary_line(results)}\n")
+                       f"test shapes, corruption seed {results['seed']}, temperature "
+                       f"{results['temperature']:.3f} ({results['wall_s']} s)\n\n{table}\n\n"
+                       f"Severities:\n\n{severity_table(results)}\n\n{summary_line(results)}\n")
     print(table)
     print(f"results: {run} ({results['wall_s']} s)")
     print(summary_line(results))
