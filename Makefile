@@ -76,13 +76,14 @@ study-%: setup
 	cp outputs/study/$*/comparison.md outputs/study/$*/comparison.csv outputs/study/$*/*.png \
 	  docs/results/$*/
 
-# The shipped checkpoint, model/pretrained/default: an ensemble of three thesis nets (README,
-# "Training"), each trained unless exported already (about 4 hours on 2 cores in all), then
+# The shipped checkpoint, model/pretrained/default: an ensemble of four thesis nets (README,
+# "Training"), each trained unless exported already (about 5 hours on 2 cores in all), then
 # assembled and scored (model.ensemble), replacing the folder whole.
-MEMBERS := robust_s0 full_s1 clean48000_s1
+MEMBERS := robust_s0 full_s1 clean48000_s1 full_s2
 MEMBER_robust_s0 := experiment=pretrained
 MEMBER_full_s1 := experiment=pretrained randomize=full seed=1
 MEMBER_clean48000_s1 := seed=1 splits.train=48000
+MEMBER_full_s2 := experiment=pretrained randomize=full seed=2
 
 outputs/pretrained/%/metrics.json: | setup
 	$(PY) train.py $(MEMBER_$*) train.export=outputs/pretrained/$*

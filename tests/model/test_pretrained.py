@@ -49,9 +49,9 @@ def test_the_default_checkpoint_gives_the_logits_it_was_shipped_with(shipped):
     # The ensemble's logits (the logarithm of its mean probabilities, 1e-30 at least) of these
     # grids when it was shipped (December 2026): a change of the net's code, of the checkpoint's
     # loading or of the ensemble's reading shows here first.
-    before = [[-69.07755, -1.0986125, -20.198378, -0.40546492],
-              [-0.42231625, -1.0714786, -10.824334, -6.2390347],
-              [-0.94326293, -1.5731848, -1.5378789, -1.6690567]]
+    before = [[-69.07755, -1.3862947, -20.486059, -0.28768194],
+              [-0.67882687, -0.7107051, -11.108253, -6.5186415],
+              [-0.8221054, -1.3850487, -1.7888434, -1.9447031]]
     voxels = np.stack([ball, box, speckle])
     assert np.allclose(classifier.activations(voxels)[0], before, rtol=1e-5, atol=1e-5)
     for model in classifier.models:
