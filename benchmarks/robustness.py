@@ -6,17 +6,20 @@ severities 1..5, the results voxelized with the classifier's settings (or the fa
 
 Prints the accuracy table (a row per family, a column per severity, their mean and the family's
 ECE of the probabilities as the classifier gives them, with the temperature stored with the
-checkpoint) and writes it with the severity tables into the run folder's table.md, and
-everything, with the accuracy per class, into robustness.json. The last line is
+checkpoint) and writes it with the severity tables and the accuracy at the highest severity by
+the object's size into the run folder's table.md, and everything, with the accuracy per class
+and per size at every severity, into robustness.json. The last line is
 `clean_accuracy=X mean_corruption_accuracy=Y`, Y the mean over families of the mean over
 severities.
 """
 
 import sys
 import time
+from itertools import pairwise
 from pathlib import Path
 
 import hydra
+import numpy as np
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
@@ -54,6 +57,22 @@ def severity_table(results: dict) -> str:
     return "\n".join(rows)
 
 
+def extent_table(results: dict) -> str:
+    """Markdown: a row per family, its accuracy at the highest severity in each bin of the
+    objects' largest extent (the bin's shapes counted in the header)."""
+    edges = [f"{100 * edge:g}" for edge in results["extent_edges"]]
+    names = [f"< {edges[0]} cm", *(f"{a}-{b} cm" for a, b in pairwise(edges)),
+             f">= {edges[-1]} cm"]
+    counts = results["clean"]["count_by_extent"]
+    rows = ["| family | " + " | ".join(f"{name} ({n})" for name, n in zip(names, counts,
+                                                                          strict=True)) + " |",
+            "|---" * (len(names) + 1) + "|"]
+    for name, figures in [("clean", results["clean"]), *results["families"].items()]:
+        cells = ["" if np.isnan(a) else f"{a:.2f}" for a in figures["accuracy_by_extent"][-1]]
+        rows.append(f"| {name} | " + " | ".join(cells) + " |")
+    return "\n".join(rows)
+
+
 def summary_line(results: dict) -> str:
     return (f"clean_accuracy={results['clean']['mean_accuracy']:.4f} "
             f"mean_corruption_accuracy={results['mean_corruption_accuracy']:.4f}")
@@ -77,7 +96,9 @@ def main(config: DictConfig) -> None:
         tmp.write_text(f"Accuracy of checkpoint={results['checkpoint']} on {results['size']} "
                        f"test shapes, corruption seed {results['seed']}, temperature "
                        f"{results['temperature']:.3f} ({results['wall_s']} s)\n\n{table}\n\n"
-                       f"Severities:\n\n{severity_table(results)}\n\n{summary_line(results)}\n")
+                       f"Severities:\n\n{severity_table(results)}\n\n"
+                       f"At severity {SEVERITIES[-1]}, by the object's largest extent as seen "
+                       f"(shapes per bin):\n\n{extent_table(results)}\n\n{summary_line(results)}\n")
     print(table)
     print(f"results: {run} ({results['wall_s']} s)")
     print(summary_line(results))

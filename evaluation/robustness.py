@@ -1,5 +1,7 @@
 """A classifier's accuracy and calibration under the corruption families of `shapes.corruptions`
-(what `python -m benchmarks.robustness` prints and a study's comparison gives per run)."""
+(what `python -m benchmarks.robustness` prints and a study's comparison gives per run), and per
+family its accuracy by the object's size: a corruption that costs small objects their shape
+(a coarse fixed scale, a few points) shows there first."""
 
 import numpy as np
 
@@ -8,6 +10,8 @@ from shapes import CLASSES, InputError
 from shapes.corruptions import FAMILIES, SEVERITIES, get_family, stream
 from shapes.dataset import DatasetSpec, generate_sample
 from shapes.voxelize import voxelize
+
+EXTENT_EDGES = (0.08, 0.12, 0.16, 0.20)  # metres: bins of the object's largest extent as seen
 
 
 def chosen_families(names=None, setting: str = "families") -> list:
@@ -39,8 +43,10 @@ def score(classifier, size: int, seed: int, families=None) -> dict:
     samples = [sample for sample in (generate_sample(spec, "test", index) for index in range(size))
                if sample.label < len(CLASSES)]
     labels = np.array([sample.label for sample in samples])
+    extent_bins = np.digitize([seen_extent(sample) for sample in samples], EXTENT_EDGES)
     clean = classifier.grids(np.stack([sample.voxels for sample in samples]))
-    results = {"size": size, "seed": seed, "clean": _figures([clean], labels), "families": {}}
+    results = {"size": size, "seed": seed, "extent_edges": list(EXTENT_EDGES),
+               "clean": _figures([clean], labels, extent_bins), "families": {}}
     everything = []
     for family in chosen:
         probabilities = []
@@ -50,20 +56,32 @@ def score(classifier, size: int, seed: int, families=None) -> dict:
                               voxel) for index, sample in enumerate(samples)]
             probabilities.append(classifier.grids(np.stack(grids)))
         results["families"][family.name] = {"unit": family.unit, "levels": list(family.levels),
-                                            **_figures(probabilities, labels)}
+                                            **_figures(probabilities, labels, extent_bins)}
         everything += probabilities
-    results["corruptions"] = _figures(everything, labels)
+    results["corruptions"] = _figures(everything, labels, extent_bins)
     results["mean_corruption_accuracy"] = float(np.mean(
         [figures["mean_accuracy"] for figures in results["families"].values()]))
     return results
 
 
-def _figures(probabilities: list[np.ndarray], labels: np.ndarray) -> dict:
-    """Accuracy of each of the `probabilities` (one array per severity) and, over all of them,
-    its mean, ECE and accuracy per class."""
+def seen_extent(sample) -> float:
+    """The largest extent (m) of the object's points in a rendered sample (0 for none seen)."""
+    points = sample.points[~sample.on_floor]
+    return float(np.ptp(points, axis=0).max()) if len(points) else 0.0
+
+
+def _figures(probabilities: list[np.ndarray], labels: np.ndarray, extent_bins: np.ndarray
+             ) -> dict:
+    """Accuracy of each of the `probabilities` (one array per severity), and per severity in each
+    bin of the objects' extent (`extent_bins`: the bin of each shape; NaN for an empty bin); over
+    all of them, its mean, ECE and accuracy per class."""
     right = [p.argmax(axis=1) == labels for p in probabilities]
     pooled, repeated = np.concatenate(right), np.tile(labels, len(right))
+    bins = range(len(EXTENT_EDGES) + 1)
     return {"accuracy": [float(r.mean()) for r in right],
+            "accuracy_by_extent": [[float(r[extent_bins == b].mean()) if (extent_bins == b).any()
+                                    else float("nan") for b in bins] for r in right],
+            "count_by_extent": [int((extent_bins == b).sum()) for b in bins],
             "mean_accuracy": float(pooled.mean()),
             "ece": calibration(np.concatenate(probabilities), repeated)["ece"],
             "per_class": {name: float(pooled[repeated == k].mean()) if (repeated == k).any()

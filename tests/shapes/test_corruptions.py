@@ -221,7 +221,7 @@ def test_unknown_family_and_severity_are_one_line_errors(box):
 
 @pytest.mark.slow
 def test_benchmark_scores_a_tiny_split():
-    from benchmarks.robustness import accuracy_table, summary_line
+    from benchmarks.robustness import accuracy_table, extent_table, summary_line
     from evaluation.robustness import score
     from model.inference import Classifier
 
@@ -237,3 +237,12 @@ def test_benchmark_scores_a_tiny_split():
         [results["families"][name]["mean_accuracy"] for name in ("rim", "dropout")]))
     assert "| rim |" in accuracy_table(results)
     assert summary_line(results).startswith("clean_accuracy=")
+    # By the objects' extent: the bins count every shape, and each severity's accuracy is their
+    # mean weighted by the bins' counts.
+    counts = np.array(results["clean"]["count_by_extent"])
+    assert counts.sum() == 8 and len(counts) == len(results["extent_edges"]) + 1
+    for figures in results["families"].values():
+        for accuracy, by_extent in zip(figures["accuracy"], figures["accuracy_by_extent"],
+                                       strict=True):
+            assert np.nansum(np.array(by_extent) * counts) / 8 == pytest.approx(accuracy)
+    assert extent_table(results).splitlines()[2].startswith("| clean |")
