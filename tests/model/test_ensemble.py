@@ -95,7 +95,8 @@ def test_an_ensemble_carries_its_temperature_and_every_reader_applies_it(members
     raw = Classifier(tmp_path / "both", temperature=1.0, rejector=None).grids(grids)
     read = Classifier(tmp_path / "both", rejector=None)
     assert read.temperature == temperature
-    assert np.allclose(read.grids(grids), softmax(np.log(raw) / temperature, axis=1), atol=1e-5)
+    assert np.allclose(read.grids(grids), softmax(np.log(np.maximum(raw, 1e-30)) / temperature,
+                                                  axis=1), atol=1e-5)
     assert load_classifier(tmp_path / "both", None, True).temperature == temperature
     # Refitting (evaluate.py's calibrate) starts from the raw probabilities, not the softened.
     assert calibrate(read, 16)["temperature"] == pytest.approx(temperature, rel=1e-4)
