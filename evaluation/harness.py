@@ -263,6 +263,7 @@ def evaluate(config, run: Path) -> dict:
                "seed": config.synthetic.seed}
     if config.calibrate:
         metrics["calibration"] = calibrate(classifier, config.calibration_size)
+    metrics["temperature"] = classifier.temperature  # every probability reported is softened by it
     tests, manifests = config_paths(config.test), config_paths(config.real)
     generated = not tests and not manifests
     if tests or generated:

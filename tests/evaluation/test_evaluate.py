@@ -29,7 +29,7 @@ def test_with_no_data_it_scores_generated_shapes_and_scenes(tmp_path):
     scenes = metrics["scenes"]
     assert scenes["n_scenes"] == 1 and scenes["n_objects"] == 3
     assert scenes["detection_recall"] >= 2 / 3
-    assert 0.5 < metrics["calibration"]["temperature"] < 2
+    assert 0.5 < metrics["calibration"]["temperature"] == metrics["temperature"] < 2
     assert {"jax", "flax", "numpy"} <= set(metrics["versions"])
     assert "objects" not in metrics
     for name in ("report.md", "confusion.csv", "confusion.md", "confusion_test.png",
@@ -47,6 +47,8 @@ def test_a_split_file_is_scored_as_given(tmp_path, small_spec):
     assert metrics["test"]["n"] == 8 and metrics["test"]["sources"] == [
         f"{tmp_path}/data/test.npz"]
     assert "scenes" not in metrics and "calibration" not in metrics
+    stored = json.loads((REPO / "model/pretrained/default/calibration.json").read_text())
+    assert metrics["temperature"] == stored["temperature"]  # not refitted: the shipped one
     confusion = (run / "confusion.csv").read_text().splitlines()
     assert confusion[0] == "set,true,cube,cylinder,cone,sphere" and len(confusion) == 5
 
