@@ -12,11 +12,10 @@ that recipe's validation split and writes OUT's metrics.json, ensemble.json
 (model.checkpoint.ENSEMBLE_FILE) and calibration.json (model.checkpoint.CALIBRATION_FILE: the
 mean of several nets' probabilities is less sure than each net, so the ensemble carries the
 temperature that makes it as sure as it is right, and every reader applies it, the scene
-pipeline's confidence loop included). OUT is assembled beside itself
-and renamed into place, so it is whole or absent; an OUT that exists is refused, or with
-`--replace` replaced whole (its members may be among the MEMBERs: they are copied first). The
-first member's recipe is the ensemble's: its test split, its validation split for the temperature
-or a rejector.
+pipeline's confidence loop included). OUT is assembled beside itself and renamed into place, so
+it is whole or absent; an OUT that exists is refused, or with `--replace` replaced whole (its
+members may be among the MEMBERs: they are copied first). The first member's recipe is the
+ensemble's: its test split, its validation split for the temperature or a rejector.
 """
 
 import argparse

@@ -134,7 +134,7 @@ class Classifier:
     def grids(self, voxels: np.ndarray) -> np.ndarray:
         """Class probabilities of occupancy grids, softened by the temperature (softmax of the
         logits / T: 1 leaves them as trained, > 1 makes them less confident)."""
-        return self._soften(self._activations(self._inputs(voxels))[0])
+        return soften(self._activations(self._inputs(voxels))[0], self.temperature)
 
     def activations(self, voxels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Logits (N x classes) and penultimate features (N x features) of occupancy grids."""
@@ -177,18 +177,11 @@ class Classifier:
 
     def _assess(self, inputs: np.ndarray) -> Assessment:
         probabilities, logits, features = self._activations(inputs)
+        softened = soften(probabilities, self.temperature)
         if self.rejector is None:
-            return Assessment(self._soften(probabilities), np.ones(len(inputs), bool),
-                              np.full(len(inputs), np.nan))
+            return Assessment(softened, np.ones(len(inputs), bool), np.full(len(inputs), np.nan))
         scores = self.rejector.scores(logits, features)
-        return Assessment(self._soften(probabilities), self.rejector.passes(scores), scores)
-
-    def _soften(self, probabilities: np.ndarray) -> np.ndarray:
-        if self.temperature == 1.0:
-            return probabilities
-        scaled = np.log(np.maximum(probabilities, 1e-30)) / self.temperature
-        scaled = np.exp(scaled - scaled.max(axis=1, keepdims=True))
-        return scaled / scaled.sum(axis=1, keepdims=True)
+        return Assessment(softened, self.rejector.passes(scores), scores)
 
     def _check_rejector(self) -> None:
         """A rejector made for another model is refused before it scores anything."""
@@ -232,17 +225,26 @@ def recipe_split(record: dict, split: str, size: int):
     return generate(spec)[split]
 
 
-def calibrate(classifier: Classifier, size: int) -> dict:
-    """Fit the classifier's temperature on `size` shapes of its recipe's validation split (the
-    temperature it had is replaced, not refined); returns it with the calibration error before
-    and after."""
+def soften(probabilities: np.ndarray, temperature: float) -> np.ndarray:
+    """softmax(log(probabilities) / temperature): 1 leaves them, > 1 makes them less sure."""
+    if temperature == 1.0:
+        return probabilities
+    scaled = np.log(np.maximum(probabilities, 1e-30)) / temperature
+    scaled = np.exp(scaled - scaled.max(axis=1, keepdims=True))
+    return scaled / scaled.sum(axis=1, keepdims=True)
+
+
+def calibrate(classifier, size: int) -> dict:
+    """Fit the temperature of a classifier (a Classifier, or one read alike: the geometric
+    baseline) on `size` shapes of its recipe's validation split (the temperature it had is
+    replaced, not refined); returns it with the calibration error before and after."""
     split = recipe_split(classifier.record, "val", size)
     classifier.temperature = 1.0
     raw = classifier.grids(split.voxels)
     classifier.temperature = fit_temperature(np.log(np.maximum(raw, 1e-30)), split.labels)
     return {"temperature": classifier.temperature, "n": len(split.labels),
             "ece_before": calibration(raw, split.labels)["ece"],
-            "ece_after": calibration(classifier._soften(raw), split.labels)["ece"]}
+            "ece_after": calibration(soften(raw, classifier.temperature), split.labels)["ece"]}
 
 
 def agreed_record(records) -> dict:

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from model.inference import Classifier
+from model.inference import Classifier, calibrate, recipe_split, soften
 from pipeline import geometric
 from pipeline.classify import load_classifier
 from pipeline.geometric import FitSpec, GeometricClassifier, costs
@@ -112,3 +112,15 @@ def test_evaluate_scores_the_geometric_baseline(tmp_path):
     assert metrics["test"]["n"] == 8 and metrics["test"]["accuracy"] >= 0.5
     assert metrics["scenes"]["n_objects"] == 3
     assert "test: accuracy" in result.stdout and (run / "report.md").is_file()
+
+
+def test_calibrating_the_baseline_softens_it_as_its_own_temperature_does():
+    """evaluate.py's calibrate fits the baseline's temperature like a network's, and the
+    probabilities it scores after are those the baseline gives at that temperature."""
+    baseline = GeometricClassifier()
+    fitted = calibrate(baseline, 24)
+    assert baseline.temperature == fitted["temperature"] != 1.0 and fitted["n"] == 24
+    split = recipe_split(baseline.record, "val", 24)
+    at_one = GeometricClassifier().grids(split.voxels)
+    assert np.allclose(soften(at_one, fitted["temperature"]), baseline.grids(split.voxels),
+                       atol=1e-6)
