@@ -1,6 +1,6 @@
 # @package _global_
 # The first member of the ensemble shipped as `checkpoint=default` (model/pretrained/default; all
-# three members and the ensemble: `make pretrained`):
+# four members and the ensemble: `make pretrained`):
 #   python train.py experiment=pretrained
 # The thesis net on the thesis dataset's recipe (8:8:4:6) with the robustness benchmark's effects
 # drawn into its training and validation shapes (configs/randomize/robust.yaml; the test split
