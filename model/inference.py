@@ -77,6 +77,16 @@ def predict(model, voxels: np.ndarray, batch_size: int, sharding=None) -> np.nda
     return batched(predict_step, model, voxels, batch_size, sharding)
 
 
+class Activations(NamedTuple):
+    """Per grid: logits (N x classes; an ensemble's: the logarithm of its mean probabilities),
+    penultimate features (N x features; an ensemble's: its members' side by side) and each
+    member's own logits (members x N x classes; one net's: its logits)."""
+
+    logits: np.ndarray
+    features: np.ndarray
+    members: np.ndarray
+
+
 class Assessment(NamedTuple):
     """Per grid: class probabilities (N x classes), whether the rejector accepts it as one of the
     classes (all True without a rejector) and its open-set score (NaN without one)."""
@@ -136,9 +146,9 @@ class Classifier:
         logits / T: 1 leaves them as trained, > 1 makes them less confident)."""
         return soften(self._activations(self._inputs(voxels))[0], self.temperature)
 
-    def activations(self, voxels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Logits (N x classes) and penultimate features (N x features) of occupancy grids."""
-        return self._activations(self._inputs(voxels))[1:]
+    def activations(self, voxels: np.ndarray) -> Activations:
+        """Logits, penultimate features and the members' logits of occupancy grids."""
+        return Activations(*self._activations(self._inputs(voxels))[1:])
 
     def assess(self, voxels: np.ndarray) -> Assessment:
         """Probabilities of occupancy grids (as `grids`) and the rejector's decision on each."""
@@ -151,20 +161,20 @@ class Classifier:
         return np.stack([grid_point_set(grid, self.points, np.random.default_rng(SAMPLING_SEED))
                          for grid in voxels])
 
-    def _activations(self, inputs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Probabilities, logits and features of the model's inputs, the logits averaged over the
-        symmetries if the classifier is symmetric and the probabilities their softmax. An
-        ensemble's probabilities are the mean of its members' and its logits their logarithm;
-        the members' features stand side by side."""
+    def _activations(self, inputs: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Probabilities, logits, features and the members' logits of the model's inputs, the
+        logits averaged over the symmetries if the classifier is symmetric and the probabilities
+        their softmax. An ensemble's probabilities are the mean of its members' and its logits
+        their logarithm; the members' features stand side by side."""
         logits, features = zip(*(self._model_activations(model, inputs) for model in self.models),
                                strict=True)
         if len(self.models) == 1:
-            return softmax(logits[0], axis=1), logits[0], features[0]
+            return softmax(logits[0], axis=1), logits[0], features[0], np.stack(logits)
         # Probabilities, not logits, are averaged: a member trained on clean shapes is as sure of
         # a corrupted one as of a clean one, and its logits would outvote the others'.
         probabilities = np.mean([softmax(member, axis=1) for member in logits], axis=0)
         return (probabilities, np.log(np.maximum(probabilities, 1e-30)),
-                np.concatenate(features, axis=1))
+                np.concatenate(features, axis=1), np.stack(logits))
 
     def _model_activations(self, model, inputs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if not self.symmetric:
@@ -176,11 +186,11 @@ class Classifier:
                      for a in (logits, features))
 
     def _assess(self, inputs: np.ndarray) -> Assessment:
-        probabilities, logits, features = self._activations(inputs)
+        probabilities, logits, features, members = self._activations(inputs)
         softened = soften(probabilities, self.temperature)
         if self.rejector is None:
             return Assessment(softened, np.ones(len(inputs), bool), np.full(len(inputs), np.nan))
-        scores = self.rejector.scores(logits, features)
+        scores = self.rejector.scores(logits, features, members)
         return Assessment(softened, self.rejector.passes(scores), scores)
 
     def _check_rejector(self) -> None:
@@ -209,6 +219,9 @@ class Classifier:
         if score == "energy" and len(self.models) > 1:
             return ("the energy score reads one net's logits; an ensemble's are the logarithm of "
                     "its mean probabilities (use max_softmax or mahalanobis)")
+        if score == "mutual_information" and len(self.models) == 1:
+            return ("the mutual_information score measures how an ensemble's members disagree; "
+                    "one net has no members")
         if score == "not_other" and len(self.record["classes"]) != OTHER_INDEX + 1:
             return "the not_other score needs a model with an `other` class"
         return None

@@ -7,7 +7,10 @@ Every score is higher for a more in-distribution grid:
 - `energy`: the negative free energy T logsumexp(logits / T) (Liu et al. 2020);
 - `mahalanobis`: minus the smallest Mahalanobis distance of the penultimate features to the class
   means, under one covariance shared by the classes (Lee et al. 2018);
-- `not_other`: 1 - p(other), for a model trained with the negative class `other` (label 4).
+- `not_other`: 1 - p(other), for a model trained with the negative class `other` (label 4);
+- `mutual_information`: minus the mutual information between an ensemble's prediction and its
+  member, the entropy of the members' mean probabilities less the mean of their entropies: how
+  much the members disagree (Lakshminarayanan et al. 2017, Depeweg et al. 2018).
 
 Scores read the raw logits (temperature 1), so a rejector does not change when a classifier's
 temperature is calibrated. A `Rejector` accepts a grid whose score reaches its threshold: the
@@ -111,8 +114,24 @@ def mahalanobis(features, gaussians: Gaussians) -> np.ndarray:
     return -gaussians.distances(features).min(axis=1)
 
 
+def mutual_information(members) -> np.ndarray:
+    """Minus the mutual information of each grid from its members' logits (members x N x
+    classes): 0 where they agree, down to minus the log of their number."""
+    members = np.asarray(members, float)
+    if members.ndim != 3 or not np.isfinite(members).all():
+        raise InputError("members' logits must be a finite (members x N x classes) array, got "
+                         f"shape {members.shape}")
+    probabilities = softmax(members, axis=2)
+    mean = probabilities.mean(axis=0)
+    return _entropy(probabilities).mean(axis=0) - _entropy(mean)
+
+
+def _entropy(probabilities: np.ndarray) -> np.ndarray:
+    return -(probabilities * np.log(np.maximum(probabilities, 1e-30))).sum(axis=-1)
+
+
 LOGIT_SCORES = {"max_softmax": max_softmax, "energy": energy, "not_other": not_other}
-SCORES = (*LOGIT_SCORES, "mahalanobis")
+SCORES = (*LOGIT_SCORES, "mahalanobis", "mutual_information")
 
 
 def check_score(name: str) -> str:
@@ -121,12 +140,18 @@ def check_score(name: str) -> str:
     return name
 
 
-def score_of(name: str, logits, features, gaussians: Gaussians | None = None) -> np.ndarray:
-    """The score `name` of each grid from its logits and penultimate features."""
+def score_of(name: str, logits, features, gaussians: Gaussians | None = None,
+             members=None) -> np.ndarray:
+    """The score `name` of each grid from its logits, penultimate features and members' logits
+    (model.inference.Activations)."""
     if check_score(name) == "mahalanobis":
         if gaussians is None:
             raise InputError("the mahalanobis score needs Gaussians fitted on features")
         return mahalanobis(features, gaussians)
+    if name == "mutual_information":
+        if members is None:
+            raise InputError("the mutual_information score needs the members' logits")
+        return mutual_information(members)
     return LOGIT_SCORES[name](logits)
 
 
@@ -194,17 +219,18 @@ class Rejector:
         return cls(score, threshold_at(in_scores, target_false_rejection),
                    target_false_rejection, gaussians, symmetric)
 
-    def scores(self, logits, features) -> np.ndarray:
-        """The score of each grid from its logits and its penultimate features."""
-        return score_of(self.score, logits, features, self.gaussians)
+    def scores(self, logits, features, members=None) -> np.ndarray:
+        """The score of each grid from its logits, its penultimate features and its members'
+        logits (model.inference.Activations)."""
+        return score_of(self.score, logits, features, self.gaussians, members)
 
     def passes(self, scores) -> np.ndarray:
         """Whether each score reaches the threshold."""
         return np.asarray(scores) >= self.threshold
 
-    def accepts(self, logits, features) -> np.ndarray:
+    def accepts(self, logits, features, members=None) -> np.ndarray:
         """Whether each grid is accepted as one of the model's classes."""
-        return self.passes(self.scores(logits, features))
+        return self.passes(self.scores(logits, features, members))
 
     def to_record(self) -> dict:
         record = {"score": self.score, "threshold": self.threshold,
@@ -266,18 +292,18 @@ def fit_for_checkpoint(checkpoint, score: str, target: float = 0.05, size: int =
     data = generate(DatasetSpec.from_config(classifier.record["dataset"] | {"splits": splits}))
 
     def known(split):
-        """Logits, features and labels of a split's shapes of the four classes."""
+        """Activations and labels of a split's shapes of the four classes."""
         keep = data[split].labels < OTHER_INDEX
-        logits, features = classifier.activations(data[split].voxels[keep])
-        return logits, features, data[split].labels[keep]
+        return classifier.activations(data[split].voxels[keep]), data[split].labels[keep]
 
     gaussians = None
     if score == "mahalanobis":
-        _, features, labels = known("train")
-        gaussians = Gaussians.fit(features, labels)
-    logits, features, _ = known("val")
-    return Rejector.fit(score, score_of(score, logits, features, gaussians), target, gaussians,
-                        classifier.symmetric)
+        activations, labels = known("train")
+        gaussians = Gaussians.fit(activations.features, labels)
+    activations, _ = known("val")
+    logits, features, members = activations
+    return Rejector.fit(score, score_of(score, logits, features, gaussians, members), target,
+                        gaussians, classifier.symmetric)
 
 
 def main(argv=None) -> None:

@@ -13,7 +13,7 @@ from scipy.special import softmax
 from model import checkpoint as ckpt
 from model.ensemble import make_ensemble
 from model.inference import Classifier, calibrate
-from model.openset import Gaussians, Rejector
+from model.openset import Gaussians, Rejector, fit_for_checkpoint, mutual_information
 from pipeline.classify import load_classifier
 from shapes import InputError
 from tests.helpers import run_module
@@ -64,7 +64,9 @@ def test_an_ensemble_averages_its_members_probabilities_and_sets_their_features_
         both = Classifier(tmp_path / "both", temperature=1.0, rejector=None, symmetric=symmetric)
         mean = (one.grids(grids) + two.grids(grids)) / 2
         assert np.allclose(both.grids(grids), mean, atol=1e-6)
-        logits, features = both.activations(grids)
+        logits, features, member_logits = both.activations(grids)
+        assert np.array_equal(member_logits, np.stack([one.activations(grids).logits,
+                                                       two.activations(grids).logits]))
         assert np.allclose(softmax(logits, axis=1), mean, atol=1e-6)
         assert np.array_equal(features, np.concatenate([one.activations(grids)[1],
                                                         two.activations(grids)[1]], axis=1))
@@ -114,6 +116,22 @@ def test_a_broken_calibration_is_named_in_one_line(members, tmp_path, stored, me
     with pytest.raises(InputError, match=message) as error:
         Classifier(folder, rejector=None)
     assert "\n" not in str(error.value)
+
+
+def test_the_members_disagreement_is_an_ensembles_open_set_score(members, tmp_path):
+    first, second, _ = members
+    make_ensemble(tmp_path / "both", [first, second], test_size=4, calibration_size=8)
+    with pytest.raises(InputError, match="one net has no members"):
+        fit_for_checkpoint(first, "mutual_information", size=8)
+    rejector = fit_for_checkpoint(tmp_path / "both", "mutual_information", size=16)
+    both = Classifier(tmp_path / "both", rejector=rejector)
+    grids = _grids(3)
+    member_logits = both.activations(grids).members
+    disagreement = mutual_information(member_logits)
+    assert np.all(disagreement <= 1e-9) and np.all(disagreement >= -np.log(2) - 1e-9)
+    assessed = both.assess(grids)
+    assert np.allclose(assessed.scores, disagreement)
+    assert np.array_equal(assessed.accepted, disagreement >= rejector.threshold)
 
 
 def test_a_rejector_must_have_the_ensembles_feature_width(members, tmp_path):

@@ -17,8 +17,10 @@ from model.openset import (
     energy,
     mahalanobis,
     max_softmax,
+    mutual_information,
     not_other,
     rejection_at,
+    score_of,
     threshold_at,
 )
 from shapes import InputError
@@ -58,6 +60,21 @@ def test_softmax_energy_and_other_scores_of_known_logits():
     assert not_other([[0, 0, 0, 0, 0]]) == pytest.approx([0.8])
     with pytest.raises(InputError, match="needs a model with an `other` output"):
         not_other([[0, 0, 0, 0]])
+
+
+def test_the_members_mutual_information_is_their_disagreement():
+    sure, other_sure, unsure = [20.0, 0, 0, 0], [0, 20.0, 0, 0], [0.0, 0, 0, 0]
+    agreeing, disagreeing = [[sure], [sure]], [[sure], [other_sure]]
+    assert mutual_information(agreeing) == pytest.approx([0], abs=1e-6)
+    assert mutual_information(disagreeing) == pytest.approx([-np.log(2)], abs=1e-6)
+    # Members equally unsure of the same classes agree: unsure, but not in disagreement.
+    assert mutual_information([[unsure], [unsure], [unsure]]) == pytest.approx([0], abs=1e-9)
+    both = np.array([[sure, sure], [sure, other_sure]])  # members x grids x classes
+    assert mutual_information(both) == pytest.approx([0, -np.log(2)], abs=1e-6)
+    with pytest.raises(InputError, match="needs the members' logits"):
+        score_of("mutual_information", [sure], None)
+    with pytest.raises(InputError, match=r"members x N x classes"):
+        mutual_information([sure])
 
 
 def test_mahalanobis_distances_to_two_clusters_with_a_shared_covariance():
