@@ -17,14 +17,16 @@ def test_families_trained_on_come_from_the_recipe():
 @pytest.mark.slow
 def test_every_family_is_measured_against_the_four_classes():
     classifier = Classifier("default", rejector=None)
-    # The shipped checkpoint is an ensemble: no energy score (model.inference.Classifier)
-    assert default_scores(classifier) == ["max_softmax", "mahalanobis"]
-    results = measure(classifier, "default", ["max_softmax"], 0.1, 24, 6, ["torus", "bowl"], 0,
-                      np.zeros((0, 30, 30, 30), np.uint8))
-    row = results["max_softmax"]
-    assert set(row["families"]) == {"torus", "bowl"}
-    for figures in row["families"].values():
-        assert figures["held_out"] and 0 <= figures["auroc"] <= 1 and 0 <= figures["rejected"] <= 1
-    assert 0 <= row["false_rejection"] <= 0.5
+    # The shipped checkpoint is an ensemble: no energy score, and its members' disagreement
+    # (model.inference.Classifier)
+    assert default_scores(classifier) == ["max_softmax", "mahalanobis", "mutual_information"]
+    results = measure(classifier, "default", ["max_softmax", "mutual_information"], 0.1, 24, 6,
+                      ["torus", "bowl"], 0, np.zeros((0, 30, 30, 30), np.uint8))
+    for row in results.values():
+        assert set(row["families"]) == {"torus", "bowl"}
+        for figures in row["families"].values():
+            assert figures["held_out"] and 0 <= figures["auroc"] <= 1
+            assert 0 <= figures["rejected"] <= 1
+        assert 0 <= row["false_rejection"] <= 0.5
     assert "| torus | yes |" in table(results)
     assert summary_line(results).startswith("heldout_auroc=")
