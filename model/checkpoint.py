@@ -132,14 +132,20 @@ def stored_temperature(checkpoint) -> float:
     if not listing.is_file():
         return 1.0
     try:
-        temperature = json.loads(listing.read_text())["temperature"]
+        return positive_temperature(json.loads(listing.read_text())["temperature"])
     except (OSError, ValueError, KeyError, TypeError) as error:
         raise InputError(f"{listing}: unreadable calibration ({type(error).__name__}: {error})"
                          ) from None
-    if isinstance(temperature, bool) or not isinstance(temperature, int | float) or not (
-            0 < temperature < float("inf")):
-        raise InputError(f"{listing}: temperature must be a positive number, got {temperature!r}")
-    return float(temperature)
+    except InputError as error:
+        raise InputError(f"{listing}: {error}") from None
+
+
+def positive_temperature(value) -> float:
+    """`value` as a temperature: a finite positive number, or an InputError saying so."""
+    if isinstance(value, bool) or not isinstance(value, int | float) or not (
+            0 < value < float("inf")):
+        raise InputError(f"temperature must be a positive number, got {value!r}")
+    return float(value)
 
 
 def load_members(checkpoint="default", conv: str = "auto") -> list[tuple[nnx.Module, dict]]:

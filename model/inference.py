@@ -110,19 +110,15 @@ class Classifier:
     def __init__(self, checkpoint="default", batch_size: int = 32,
                  temperature: float | str = BESIDE,
                  rejector: Rejector | str | Path | None = BESIDE, symmetric: bool = True):
-        from model.checkpoint import load_members, resolve, stored_temperature
+        from model.checkpoint import load_members, positive_temperature, resolve, stored_temperature
 
         self.models, records = zip(*load_members(checkpoint), strict=True)
         self.record = agreed_record(records)
         self.voxel = VoxelSpec(**self.record["dataset"]["voxel"])
         self.points = self.record.get("input", GRIDS).get("points")
         self.batch_size = batch_size
-        if temperature == BESIDE:
-            temperature = stored_temperature(checkpoint)
-        if isinstance(temperature, bool) or not isinstance(temperature, int | float) or not (
-                0 < temperature < float("inf")):
-            raise InputError(f"temperature must be a positive number, got {temperature!r}")
-        self.temperature = float(temperature)
+        self.temperature = (stored_temperature(checkpoint) if temperature == BESIDE
+                            else positive_temperature(temperature))
         if not isinstance(symmetric, bool):
             raise InputError(f"symmetric must be true or false, got {symmetric!r}")
         self.symmetric = symmetric
