@@ -25,7 +25,7 @@ from flax import nnx
 from scipy.special import softmax
 
 from model import symmetry
-from model.metrics import calibration, fit_temperature
+from model.metrics import calibration, fit_temperature, log_probabilities
 from model.openset import OTHER_INDEX, REJECTOR_FILE, Rejector
 from shapes import InputError
 from shapes.dataset import DATA_PACKAGES
@@ -169,7 +169,7 @@ class Classifier:
         # Probabilities, not logits, are averaged: a member trained on clean shapes is as sure of
         # a corrupted one as of a clean one, and its logits would outvote the others'.
         probabilities = np.mean([softmax(member, axis=1) for member in logits], axis=0)
-        return (probabilities, np.log(np.maximum(probabilities, 1e-30)),
+        return (probabilities, log_probabilities(probabilities),
                 np.concatenate(features, axis=1), np.stack(logits))
 
     def _model_activations(self, model, inputs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -238,7 +238,7 @@ def soften(probabilities: np.ndarray, temperature: float) -> np.ndarray:
     """softmax(log(probabilities) / temperature): 1 leaves them, > 1 makes them less sure."""
     if temperature == 1.0:
         return probabilities
-    scaled = np.log(np.maximum(probabilities, 1e-30)) / temperature
+    scaled = log_probabilities(probabilities) / temperature
     scaled = np.exp(scaled - scaled.max(axis=1, keepdims=True))
     return scaled / scaled.sum(axis=1, keepdims=True)
 
@@ -250,7 +250,7 @@ def calibrate(classifier, size: int) -> dict:
     split = recipe_split(classifier.record, "val", size)
     classifier.temperature = 1.0
     raw = classifier.grids(split.voxels)
-    classifier.temperature = fit_temperature(np.log(np.maximum(raw, 1e-30)), split.labels)
+    classifier.temperature = fit_temperature(log_probabilities(raw), split.labels)
     return {"temperature": classifier.temperature, "n": len(split.labels),
             "ece_before": calibration(raw, split.labels)["ece"],
             "ece_after": calibration(soften(raw, classifier.temperature), split.labels)["ece"]}

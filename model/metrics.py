@@ -28,6 +28,11 @@ def score(probabilities: np.ndarray, labels: np.ndarray) -> dict:
             "confusion": confusion_matrix(labels, predicted, probabilities.shape[1]).tolist()}
 
 
+def log_probabilities(probabilities) -> np.ndarray:
+    """The logarithm of probabilities, a zero read as 1e-30 so that it stays finite."""
+    return np.log(np.maximum(probabilities, 1e-30))
+
+
 def calibration(probabilities: np.ndarray, labels: np.ndarray, bins: int = 10) -> dict:
     """Expected calibration error over equal-width confidence bins, and the bins (for a
     reliability diagram): lower edge, count, mean confidence, accuracy."""

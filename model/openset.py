@@ -33,6 +33,7 @@ import numpy as np
 from scipy.special import logsumexp, softmax
 from scipy.stats import rankdata
 
+from model.metrics import log_probabilities
 from shapes import InputError
 from shapes.atomic import write_json
 
@@ -127,7 +128,7 @@ def mutual_information(members) -> np.ndarray:
 
 
 def _entropy(probabilities: np.ndarray) -> np.ndarray:
-    return -(probabilities * np.log(np.maximum(probabilities, 1e-30))).sum(axis=-1)
+    return -(probabilities * log_probabilities(probabilities)).sum(axis=-1)
 
 
 LOGIT_SCORES = {"max_softmax": max_softmax, "energy": energy, "not_other": not_other}
