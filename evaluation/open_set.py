@@ -18,8 +18,8 @@ NEGATIVE_SEED = 7919  # the negative shapes' streams, apart from the recipe's ow
 
 
 def trained_families(record: dict) -> set[str]:
-    """The negative families in a checkpoint's training data."""
-    dataset = record["dataset"]
+    """The negative families in a checkpoint's training data (its gate's, where it has one)."""
+    dataset = record.get("gate", record)["dataset"]
     if not dataset.get("proportions", {}).get("other"):
         return set()
     return set(dataset.get("negatives", NEGATIVES))

@@ -11,7 +11,9 @@ before checksums were recorded are restored unchecked.
 
 An ensemble's folder holds `ensemble.json` instead, listing its members' checkpoint folders
 (relative to it; model.ensemble makes one): `load_members` loads them all, and
-`model.inference.Classifier` averages their probabilities.
+`model.inference.Classifier` averages their probabilities. It may also name a `gate`: a net
+trained with the negative class `other` beside the four, which decides nothing of the class and
+gives the ensemble its open-set score `not_other` (model.openset).
 
 Any checkpoint folder may hold `calibration.json` beside it: the temperature fitted on its
 recipe's validation split (model.inference.calibrate), which `Classifier` applies unless told
@@ -110,20 +112,47 @@ def member_folders(checkpoint) -> list[Path]:
     folder = resolve(checkpoint)
     if not is_ensemble(folder):
         return [folder]
-    listing = folder / ENSEMBLE_FILE
-    try:
-        members = json.loads(listing.read_text())["members"]
-    except (OSError, ValueError, KeyError, TypeError) as error:
-        raise InputError(f"{listing}: unreadable ensemble ({type(error).__name__}: {error})"
-                         ) from None
+    listing, members = _ensemble_listing(folder)
+    members = members.get("members")
     if (not isinstance(members, list) or not members
             or not all(isinstance(member, str) for member in members)):
         raise InputError(f"{listing}: `members` must be a non-empty list of folders")
-    folders = [resolve(folder / member) for member in members]
-    for member in folders:
-        if is_ensemble(member):
-            raise InputError(f"{listing}: its member {member} is an ensemble itself")
-    return folders
+    return [_listed_net(listing, folder / member) for member in members]
+
+
+def gate_folder(checkpoint) -> Path | None:
+    """The checkpoint folder of an ensemble's gate, or None where it names none (one net has
+    none)."""
+    folder = resolve(checkpoint)
+    if not is_ensemble(folder):
+        return None
+    listing, entries = _ensemble_listing(folder)
+    gate = entries.get("gate")
+    if gate is None:
+        return None
+    if not isinstance(gate, str):
+        raise InputError(f"{listing}: `gate` must be a folder, got {gate!r}")
+    return _listed_net(listing, folder / gate)
+
+
+def _ensemble_listing(folder: Path) -> tuple[Path, dict]:
+    listing = folder / ENSEMBLE_FILE
+    try:
+        entries = json.loads(listing.read_text())
+    except (OSError, ValueError) as error:
+        raise InputError(f"{listing}: unreadable ensemble ({type(error).__name__}: {error})"
+                         ) from None
+    if not isinstance(entries, dict):
+        raise InputError(f"{listing}: an ensemble lists its `members` in an object")
+    return listing, entries
+
+
+def _listed_net(listing: Path, path: Path) -> Path:
+    """A checkpoint folder an ensemble lists, which must be one net."""
+    folder = resolve(path)
+    if is_ensemble(folder):
+        raise InputError(f"{listing}: its member {folder} is an ensemble itself")
+    return folder
 
 
 def stored_temperature(checkpoint) -> float:

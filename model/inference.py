@@ -10,10 +10,11 @@ eight symmetries training draws from (model.symmetry): on the checkpoint shipped
 December 2026 that took the real objects of ../shared/real from 0.939 to 0.956 and their
 calibration error from 0.061 to 0.044, for eight times the inference. A checkpoint that is an
 ensemble (model.ensemble) is read as one classifier: its members' probabilities averaged, their
-features side by side. Its probabilities are softened by a temperature: the one stored beside
-the checkpoint where there is one (model.checkpoint.CALIBRATION_FILE, as model.ensemble stores
-for an ensemble), 1 otherwise; `calibrate` fits it on the recipe's validation split. Nothing here
-depends on training code.
+features side by side; its gate (model.checkpoint.gate_folder), where it has one, is read beside
+them for the open-set score `not_other` only. Its probabilities are softened by a temperature:
+the one stored beside the checkpoint where there is one (model.checkpoint.CALIBRATION_FILE, as
+model.ensemble stores for an ensemble), 1 otherwise; `calibrate` fits it on the recipe's
+validation split. Nothing here depends on training code.
 """
 
 from pathlib import Path
@@ -30,6 +31,7 @@ from model.openset import OTHER_INDEX, REJECTOR_FILE, Rejector
 from shapes import InputError
 from shapes.dataset import DATA_PACKAGES
 from shapes.dataset import versions as package_versions
+from shapes.kinds import OPEN_SET_CLASSES
 from shapes.pointsets import grid_point_set, point_set
 from shapes.voxelize import VoxelSpec, voxelize
 
@@ -79,12 +81,14 @@ def predict(model, voxels: np.ndarray, batch_size: int, sharding=None) -> np.nda
 
 class Activations(NamedTuple):
     """Per grid: logits (N x classes; an ensemble's: the logarithm of its mean probabilities),
-    penultimate features (N x features; an ensemble's: its members' side by side) and each
-    member's own logits (members x N x classes; one net's: its logits)."""
+    penultimate features (N x features; an ensemble's: its members' side by side), each
+    member's own logits (members x N x classes; one net's: its logits) and its gate's logits
+    (N x classes and `other`; None without a gate)."""
 
     logits: np.ndarray
     features: np.ndarray
     members: np.ndarray
+    gate: np.ndarray | None = None
 
 
 class Assessment(NamedTuple):
@@ -110,10 +114,23 @@ class Classifier:
     def __init__(self, checkpoint="default", batch_size: int = 32,
                  temperature: float | str = BESIDE,
                  rejector: Rejector | str | Path | None = BESIDE, symmetric: bool = True):
-        from model.checkpoint import load_members, positive_temperature, resolve, stored_temperature
+        from model.checkpoint import (
+            gate_folder,
+            load_classifier,
+            load_members,
+            positive_temperature,
+            resolve,
+            stored_temperature,
+        )
 
         self.models, records = zip(*load_members(checkpoint), strict=True)
         self.record = agreed_record(records)
+        gate = gate_folder(checkpoint)
+        self.gate = None
+        if gate is not None:
+            self.gate, gate_record = load_classifier(gate)
+            check_gate(self.record, gate_record)
+            self.record = self.record | {"gate": gate_record}
         self.voxel = VoxelSpec(**self.record["dataset"]["voxel"])
         self.points = self.record.get("input", GRIDS).get("points")
         self.batch_size = batch_size
@@ -140,7 +157,7 @@ class Classifier:
     def grids(self, voxels: np.ndarray) -> np.ndarray:
         """Class probabilities of occupancy grids, softened by the temperature (softmax of the
         logits / T: 1 leaves them as trained, > 1 makes them less confident)."""
-        return soften(self._activations(self._inputs(voxels))[0], self.temperature)
+        return soften(self._activations(self._inputs(voxels), gate=False)[0], self.temperature)
 
     def activations(self, voxels: np.ndarray) -> Activations:
         """Logits, penultimate features and the members' logits of occupancy grids."""
@@ -157,20 +174,23 @@ class Classifier:
         return np.stack([grid_point_set(grid, self.points, np.random.default_rng(SAMPLING_SEED))
                          for grid in voxels])
 
-    def _activations(self, inputs: np.ndarray) -> tuple[np.ndarray, ...]:
-        """Probabilities, logits, features and the members' logits of the model's inputs, the
-        logits averaged over the symmetries if the classifier is symmetric and the probabilities
-        their softmax. An ensemble's probabilities are the mean of its members' and its logits
-        their logarithm; the members' features stand side by side."""
+    def _activations(self, inputs: np.ndarray, gate: bool = True) -> tuple[np.ndarray, ...]:
+        """Probabilities, logits, features, the members' logits and the gate's (where it has one
+        and `gate` asks for them) of the model's inputs, the logits averaged over the symmetries
+        if the classifier is symmetric and the probabilities their softmax. An ensemble's
+        probabilities are the mean of its members' and its logits their logarithm; the members'
+        features stand side by side."""
         logits, features = zip(*(self._model_activations(model, inputs) for model in self.models),
                                strict=True)
+        gate = (self._model_activations(self.gate, inputs)[0]
+                if gate and self.gate is not None else None)
         if len(self.models) == 1:
-            return softmax(logits[0], axis=1), logits[0], features[0], np.stack(logits)
+            return softmax(logits[0], axis=1), logits[0], features[0], np.stack(logits), gate
         # Probabilities, not logits, are averaged: a member trained on clean shapes is as sure of
         # a corrupted one as of a clean one, and its logits would outvote the others'.
         probabilities = np.mean([softmax(member, axis=1) for member in logits], axis=0)
         return (probabilities, log_probabilities(probabilities),
-                np.concatenate(features, axis=1), np.stack(logits))
+                np.concatenate(features, axis=1), np.stack(logits), gate)
 
     def _model_activations(self, model, inputs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if not self.symmetric:
@@ -182,11 +202,12 @@ class Classifier:
                      for a in (logits, features))
 
     def _assess(self, inputs: np.ndarray) -> Assessment:
-        probabilities, logits, features, members = self._activations(inputs)
+        needs_gate = self.rejector is not None and self.rejector.score == "not_other"
+        probabilities, *activations = self._activations(inputs, gate=needs_gate)
         softened = soften(probabilities, self.temperature)
         if self.rejector is None:
             return Assessment(softened, np.ones(len(inputs), bool), np.full(len(inputs), np.nan))
-        scores = self.rejector.scores(logits, features, members)
+        scores = self.rejector.scores(*activations)
         return Assessment(softened, self.rejector.passes(scores), scores)
 
     def _check_rejector(self) -> None:
@@ -218,8 +239,9 @@ class Classifier:
         if score == "mutual_information" and len(self.models) == 1:
             return ("the mutual_information score measures how an ensemble's members disagree; "
                     "one net has no members")
-        if score == "not_other" and len(self.record["classes"]) != OTHER_INDEX + 1:
-            return "the not_other score needs a model with an `other` class"
+        if (score == "not_other" and self.gate is None
+                and len(self.record["classes"]) != OTHER_INDEX + 1):
+            return "the not_other score needs a model with an `other` class, or a gate"
         return None
 
 
@@ -268,6 +290,16 @@ def agreed_record(records) -> dict:
                 raise InputError(f"ensemble member {index} has {key} {value!r}, member 0 "
                                  f"{first[key]!r}")
     return records[0] if len(records) == 1 else records[0] | {"members": len(records)}
+
+
+def check_gate(record: dict, gate: dict) -> None:
+    """A gate must read the grids its ensemble reads, into the ensemble's classes and `other`."""
+    reading, gate_reading = _reading(record), _reading(gate)
+    expected = reading | {"classes": [*reading["classes"], OPEN_SET_CLASSES[OTHER_INDEX]]}
+    for key, value in gate_reading.items():
+        if value != expected[key]:
+            raise InputError(f"the ensemble's gate has {key} {value!r}, it needs "
+                             f"{expected[key]!r}")
 
 
 def _reading(record: dict) -> dict:

@@ -7,7 +7,8 @@ Every score is higher for a more in-distribution grid:
 - `energy`: the negative free energy T logsumexp(logits / T) (Liu et al. 2020);
 - `mahalanobis`: minus the smallest Mahalanobis distance of the penultimate features to the class
   means, under one covariance shared by the classes (Lee et al. 2018);
-- `not_other`: 1 - p(other), for a model trained with the negative class `other` (label 4);
+- `not_other`: 1 - p(other), for a model trained with the negative class `other` (label 4), or
+  of an ensemble's gate, a net so trained beside its members (model.checkpoint.gate_folder);
 - `mutual_information`: minus the mutual information between an ensemble's prediction and its
   member, the entropy of the members' mean probabilities less the mean of their entropies: how
   much the members disagree (Lakshminarayanan et al. 2017, Depeweg et al. 2018).
@@ -142,9 +143,9 @@ def check_score(name: str) -> str:
 
 
 def score_of(name: str, logits, features, gaussians: Gaussians | None = None,
-             members=None) -> np.ndarray:
-    """The score `name` of each grid from its logits, penultimate features and members' logits
-    (model.inference.Activations)."""
+             members=None, gate=None) -> np.ndarray:
+    """The score `name` of each grid from its logits, penultimate features, members' logits and
+    gate's logits (model.inference.Activations)."""
     if check_score(name) == "mahalanobis":
         if gaussians is None:
             raise InputError("the mahalanobis score needs Gaussians fitted on features")
@@ -153,6 +154,8 @@ def score_of(name: str, logits, features, gaussians: Gaussians | None = None,
         if members is None:
             raise InputError("the mutual_information score needs the members' logits")
         return mutual_information(members)
+    if name == "not_other" and gate is not None:
+        return not_other(gate)
     return LOGIT_SCORES[name](logits)
 
 
@@ -220,18 +223,18 @@ class Rejector:
         return cls(score, threshold_at(in_scores, target_false_rejection),
                    target_false_rejection, gaussians, symmetric)
 
-    def scores(self, logits, features, members=None) -> np.ndarray:
-        """The score of each grid from its logits, its penultimate features and its members'
-        logits (model.inference.Activations)."""
-        return score_of(self.score, logits, features, self.gaussians, members)
+    def scores(self, logits, features, members=None, gate=None) -> np.ndarray:
+        """The score of each grid from its logits, its penultimate features, its members' logits
+        and its gate's (model.inference.Activations)."""
+        return score_of(self.score, logits, features, self.gaussians, members, gate)
 
     def passes(self, scores) -> np.ndarray:
         """Whether each score reaches the threshold."""
         return np.asarray(scores) >= self.threshold
 
-    def accepts(self, logits, features, members=None) -> np.ndarray:
+    def accepts(self, logits, features, members=None, gate=None) -> np.ndarray:
         """Whether each grid is accepted as one of the model's classes."""
-        return self.passes(self.scores(logits, features, members))
+        return self.passes(self.scores(logits, features, members, gate))
 
     def to_record(self) -> dict:
         record = {"score": self.score, "threshold": self.threshold,
@@ -302,9 +305,9 @@ def fit_for_checkpoint(checkpoint, score: str, target: float = 0.05, size: int =
         activations, labels = known("train")
         gaussians = Gaussians.fit(activations.features, labels)
     activations, _ = known("val")
-    logits, features, members = activations
-    return Rejector.fit(score, score_of(score, logits, features, gaussians, members), target,
-                        gaussians, classifier.symmetric)
+    logits, features, members, gate = activations
+    return Rejector.fit(score, score_of(score, logits, features, gaussians, members, gate),
+                        target, gaussians, classifier.symmetric)
 
 
 def main(argv=None) -> None:

@@ -12,6 +12,9 @@ def test_families_trained_on_come_from_the_recipe():
     assert trained_families({"dataset": {"proportions": {"cube": 1}}}) == set()
     record = {"dataset": {"proportions": {"cube": 1, "other": 2}, "negatives": ["torus", "bowl"]}}
     assert trained_families(record) == {"torus", "bowl"}
+    # An ensemble's members are trained on the four; its gate, on the negatives it names.
+    gated = {"dataset": {"proportions": {"cube": 1}}, "gate": record}
+    assert trained_families(gated) == {"torus", "bowl"}
 
 
 @pytest.mark.slow

@@ -10,10 +10,11 @@ import pytest
 from flax import nnx
 from scipy.special import softmax
 
+from model import build_model
 from model import checkpoint as ckpt
 from model.ensemble import make_ensemble
 from model.inference import Classifier, calibrate
-from model.openset import Gaussians, Rejector, fit_for_checkpoint, mutual_information
+from model.openset import Gaussians, Rejector, fit_for_checkpoint, mutual_information, not_other
 from pipeline.classify import load_classifier
 from shapes import InputError
 from tests.helpers import run_module
@@ -36,6 +37,17 @@ def members(tmp_path_factory):
     nnx.update(model, jax.tree.map(
         lambda w: w * (1 + 0.3 * rng.standard_normal(w.shape)).astype(w.dtype), state))
     return first, _saved(root / "second", model, record), record
+
+
+@pytest.fixture(scope="module")
+def gate(members, tmp_path_factory):
+    """A net of the members' architecture with the `other` output too (untrained: a gate's
+    reading is tested, not its judgement), and the record of a recipe with `other`."""
+    _, _, record = members
+    model = build_model(record["model"], grid=record["grid"], num_classes=5, rngs=nnx.Rngs(3))
+    dataset = record["dataset"] | {"proportions": record["dataset"]["proportions"] | {"other": 6}}
+    return _saved(tmp_path_factory.mktemp("gate") / "gate", model, record | {
+        "classes": [*record["classes"], "other"], "dataset": dataset})
 
 
 def _grids(count: int) -> np.ndarray:
@@ -64,7 +76,7 @@ def test_an_ensemble_averages_its_members_probabilities_and_sets_their_features_
         both = Classifier(tmp_path / "both", temperature=1.0, rejector=None, symmetric=symmetric)
         mean = (one.grids(grids) + two.grids(grids)) / 2
         assert np.allclose(both.grids(grids), mean, atol=1e-6)
-        logits, features, member_logits = both.activations(grids)
+        logits, features, member_logits, _ = both.activations(grids)
         assert np.array_equal(member_logits, np.stack([one.activations(grids).logits,
                                                        two.activations(grids).logits]))
         assert np.allclose(softmax(logits, axis=1), mean, atol=1e-6)
@@ -134,6 +146,47 @@ def test_the_members_disagreement_is_an_ensembles_open_set_score(members, tmp_pa
     assert np.array_equal(assessed.accepted, disagreement >= rejector.threshold)
 
 
+def test_a_gate_gives_an_ensemble_its_not_other_score_and_names_no_class(members, gate,
+                                                                        tmp_path):
+    first, second, _ = members
+    make_ensemble(tmp_path / "plain", [first, second], test_size=4, calibration_size=8)
+    plain = Classifier(tmp_path / "plain", rejector=None)
+    with pytest.raises(InputError, match="needs a model with an `other` class, or a gate"):
+        fit_for_checkpoint(tmp_path / "plain", "not_other", size=8)
+    metrics = make_ensemble(tmp_path / "gated", [first, second], test_size=4, calibration_size=8,
+                            gate=gate, rejector_size=16)
+    assert json.loads((tmp_path / "gated" / ckpt.ENSEMBLE_FILE).read_text()) == {
+        "members": ["member_0", "member_1"], "gate": "gate"}
+    assert metrics["gate"]["source"] == str(gate)
+    assert metrics["rejector"]["score"] == "not_other" and metrics["rejector"]["size"] == 16
+    gated = Classifier(tmp_path / "gated")  # its rejector.json, beside it
+    assert gated.rejector.score == "not_other"
+    assert gated.rejector.threshold == metrics["rejector"]["threshold"]
+    grids = _grids(3)
+    assert np.allclose(gated.grids(grids), plain.grids(grids), atol=1e-6)  # the class: the members'
+    activations = gated.activations(grids)
+    assert np.allclose(activations.gate, Classifier(gate, rejector=None).activations(grids).logits,
+                       atol=1e-5)
+    assert plain.activations(grids).gate is None
+    assessed = gated.assess(grids)
+    assert np.allclose(assessed.scores, not_other(activations.gate), atol=1e-6)
+    assert np.array_equal(assessed.accepted, assessed.scores >= gated.rejector.threshold)
+    assert np.allclose(assessed.probabilities, plain.assess(grids).probabilities, atol=1e-6)
+
+
+def test_a_gate_that_reads_other_classes_is_refused(members, tmp_path):
+    first, second, _ = members
+    with pytest.raises(InputError, match="the ensemble's gate has classes") as error:
+        make_ensemble(tmp_path / "never", [first, second], test_size=4, calibration_size=8,
+                      gate=first)
+    assert "\n" not in str(error.value) and not (tmp_path / "never").exists()
+    (tmp_path / "odd").mkdir()
+    (tmp_path / "odd" / ckpt.ENSEMBLE_FILE).write_text(json.dumps(
+        {"members": [str(first)], "gate": 3}))
+    with pytest.raises(InputError, match="`gate` must be a folder, got 3"):
+        Classifier(tmp_path / "odd")
+
+
 def test_a_rejector_must_have_the_ensembles_feature_width(members, tmp_path):
     first, second, _ = members
     make_ensemble(tmp_path / "both", [first, second], test_size=4, calibration_size=8)
@@ -167,6 +220,7 @@ def test_members_that_read_other_grids_or_classes_are_refused(members, tmp_path)
     ("{", "unreadable ensemble"),
     ('{"members": []}', "must be a non-empty list"),
     ('{"members": ["gone"]}', "no checkpoint in"),
+    ('["member_0"]', "lists its `members` in an object"),
 ])
 def test_a_broken_ensemble_is_named_in_one_line(tmp_path, listing, message):
     (tmp_path / ckpt.ENSEMBLE_FILE).write_text(listing)
