@@ -76,20 +76,24 @@ study-%: setup
 	cp outputs/study/$*/comparison.md outputs/study/$*/comparison.csv outputs/study/$*/*.png \
 	  docs/results/$*/
 
-# The shipped checkpoint, model/pretrained/default: an ensemble of four thesis nets (README,
-# "Training"), each trained unless exported already (about 5 hours on 2 cores in all), then
-# assembled and scored (model.ensemble), replacing the folder whole.
+# The shipped checkpoint, model/pretrained/default: an ensemble of four thesis nets and a gate
+# trained with the negative class (README, "Training"), each trained unless exported already
+# (about 6 hours on 2 cores in all), then assembled and scored (model.ensemble), replacing the
+# folder whole.
 MEMBERS := robust_s0 full_s1 clean48000_s1 full_s2
+GATE := gate_s4
 MEMBER_robust_s0 := experiment=pretrained
 MEMBER_full_s1 := experiment=pretrained randomize=full seed=1
 MEMBER_clean48000_s1 := seed=1 splits.train=48000
 MEMBER_full_s2 := experiment=pretrained randomize=full seed=2
+MEMBER_gate_s4 := experiment=pretrained randomize=full proportions=open_set seed=4
 
 outputs/pretrained/%/metrics.json: | setup
 	$(PY) train.py $(MEMBER_$*) train.export=outputs/pretrained/$*
 
-pretrained: $(MEMBERS:%=outputs/pretrained/%/metrics.json)
-	$(PY) -m model.ensemble model/pretrained/default $(MEMBERS:%=outputs/pretrained/%) --replace
+pretrained: $(MEMBERS:%=outputs/pretrained/%/metrics.json) outputs/pretrained/$(GATE)/metrics.json
+	$(PY) -m model.ensemble model/pretrained/default $(MEMBERS:%=outputs/pretrained/%) \
+	  --gate outputs/pretrained/$(GATE) --replace
 
 clean:
 	rm -rf $(VENV) outputs multirun data .pytest_cache .ruff_cache

@@ -20,16 +20,23 @@ def test_families_trained_on_come_from_the_recipe():
 @pytest.mark.slow
 def test_every_family_is_measured_against_the_four_classes():
     classifier = Classifier("default", rejector=None)
-    # The shipped checkpoint is an ensemble: no energy score, and its members' disagreement
-    # (model.inference.Classifier)
-    assert default_scores(classifier) == ["max_softmax", "mahalanobis", "mutual_information"]
-    results = measure(classifier, "default", ["max_softmax", "mutual_information"], 0.1, 24, 6,
-                      ["torus", "bowl"], 0, np.zeros((0, 30, 30, 30), np.uint8))
+    # The shipped checkpoint is an ensemble with a gate: no energy score; the gate's not_other
+    # first, and the members' disagreement (model.inference.Classifier)
+    assert default_scores(classifier) == ["not_other", "max_softmax", "mahalanobis",
+                                          "mutual_information"]
+    results = measure(classifier, "default", ["not_other", "mutual_information"], 0.1, 24, 6,
+                      ["bowl", "tetrahedron"], 0, np.zeros((0, 30, 30, 30), np.uint8))
     for row in results.values():
-        assert set(row["families"]) == {"torus", "bowl"}
+        assert set(row["families"]) == {"bowl", "tetrahedron"}
         for figures in row["families"].values():
-            assert figures["held_out"] and 0 <= figures["auroc"] <= 1
+            # The gate was trained on every family: none is held out.
+            assert not figures["held_out"] and 0 <= figures["auroc"] <= 1
             assert 0 <= figures["rejected"] <= 1
         assert 0 <= row["false_rejection"] <= 0.5
-    assert "| torus | yes |" in table(results)
-    assert summary_line(results).startswith("heldout_auroc=")
+        assert row["heldout_auroc"] is None
+    # The gate rejects what it was trained on; the four nets' disagreement hardly any of it.
+    rejected = {name: sum(f["rejected"] for f in row["families"].values())
+                for name, row in results.items()}
+    assert rejected["not_other"] >= 1.0 > rejected["mutual_information"]
+    assert "| tetrahedron | no |" in table(results)
+    assert summary_line(results).startswith("heldout_auroc=none")

@@ -52,7 +52,22 @@ def test_the_default_checkpoint_gives_the_logits_it_was_shipped_with(shipped):
     before = [[-69.07755, -1.3862947, -20.486059, -0.28768194],
               [-0.67882687, -0.7107051, -11.108253, -6.5186415],
               [-0.8221054, -1.3850487, -1.7888434, -1.9447031]]
+    # Its gate's logits (the four classes and `other`): the solid ball, which no view of a
+    # sphere is, it takes for `other`.
+    gate = [[-65.86528, -12.138168, -15.981631, 28.242136, 39.753159],
+            [7.4033031, 4.5433989, -11.086451, -7.5891008, 3.8449492],
+            [0.079936005, 1.3925742, -2.2108929, -1.8982590, -0.20084682]]
     voxels = np.stack([ball, box, speckle])
-    assert np.allclose(classifier.activations(voxels)[0], before, rtol=1e-5, atol=1e-5)
-    for model in classifier.models:
+    activations = classifier.activations(voxels)
+    assert np.allclose(activations.logits, before, rtol=1e-5, atol=1e-5)
+    assert np.allclose(activations.gate, gate, rtol=1e-5, atol=1e-4)
+    for model in [*classifier.models, classifier.gate]:
         assert np.array_equal(model(voxels), model.logits(model.features(voxels)))
+
+
+def test_the_default_checkpoint_rejects_by_its_gate(shipped):
+    _, metrics = shipped
+    beside = Classifier("default")  # rejector.json and calibration.json beside it
+    assert beside.rejector.score == "not_other" and beside.rejector.symmetric
+    assert beside.rejector.threshold == metrics["rejector"]["threshold"]
+    assert beside.record["gate"]["classes"] == [*CLASSES, "other"]
