@@ -8,7 +8,9 @@ Prints the accuracy table (a row per family, a column per severity, their mean a
 ECE of the probabilities as the classifier gives them, with the temperature stored with the
 checkpoint) and writes it with the severity tables and the accuracy at the highest severity by
 the object's size into the run folder's table.md, and everything, with the accuracy per class
-and per size at every severity, into robustness.json. The last line is
+and per size at every severity, into robustness.json. A checkpoint with an open-set rejector
+beside it (`rejector.json`) also gets the fraction of the shapes it refuses, all of the four
+classes, per family and severity (the table "Refused"). The last line is
 `clean_accuracy=X mean_corruption_accuracy=Y`, Y the mean over families of the mean over
 severities.
 """
@@ -73,6 +75,20 @@ def extent_table(results: dict) -> str:
     return "\n".join(rows)
 
 
+def refusal_table(results: dict) -> str:
+    """Markdown: a row per family, the fraction of shapes the rejector refused per severity and
+    over all; clean first."""
+    rows = ["| family | " + " | ".join(map(str, SEVERITIES)) + " | mean |",
+            "|---" * (len(SEVERITIES) + 2) + "|",
+            "| clean |" + " |" * len(SEVERITIES) + f" {results['clean']['mean_refused']:.3f} |"]
+    for name, figures in results["families"].items():
+        cells = [f"{r:.3f}" for r in figures["refused"]] + [f"{figures['mean_refused']:.3f}"]
+        rows.append(f"| {name} | " + " | ".join(cells) + " |")
+    rows.append("| **all corruptions** |" + " |" * len(SEVERITIES)
+                + f" {results['corruptions']['mean_refused']:.3f} |")
+    return "\n".join(rows)
+
+
 def summary_line(results: dict) -> str:
     return (f"clean_accuracy={results['clean']['mean_accuracy']:.4f} "
             f"mean_corruption_accuracy={results['mean_corruption_accuracy']:.4f}")
@@ -90,6 +106,9 @@ def main(config: DictConfig) -> None:
     results = {"checkpoint": str(config.checkpoint), "temperature": classifier.temperature,
                "wall_s": round(time.perf_counter() - started, 1), **results}
     table = accuracy_table(results)
+    refused = ("" if "refused" not in results["clean"] else
+               f"Refused by the open-set rejector ({classifier.rejector.score}; every shape is "
+               f"of the four classes):\n\n{refusal_table(results)}\n\n")
     run.mkdir(parents=True, exist_ok=True)
     write_json(run / "robustness.json", results)
     with atomic_path(run / "table.md") as tmp:
@@ -98,7 +117,8 @@ def main(config: DictConfig) -> None:
                        f"{results['temperature']:.3f} ({results['wall_s']} s)\n\n{table}\n\n"
                        f"Severities:\n\n{severity_table(results)}\n\n"
                        f"At severity {SEVERITIES[-1]}, by the object's largest extent as seen "
-                       f"(shapes per bin):\n\n{extent_table(results)}\n\n{summary_line(results)}\n")
+                       f"(shapes per bin):\n\n{extent_table(results)}\n\n{refused}"
+                       f"{summary_line(results)}\n")
     print(table)
     print(f"results: {run} ({results['wall_s']} s)")
     print(summary_line(results))

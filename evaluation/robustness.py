@@ -1,7 +1,9 @@
 """A classifier's accuracy and calibration under the corruption families of `shapes.corruptions`
 (what `python -m benchmarks.robustness` prints and a study's comparison gives per run), and per
 family its accuracy by the object's size: a corruption that costs small objects their shape
-(a coarse fixed scale, a few points) shows there first."""
+(a coarse fixed scale, a few points) shows there first. A classifier with an open-set rejector
+also gets the fraction of the shapes its rejector refuses (all of them are of the four classes),
+which the scene pipeline would send to recovery."""
 
 import numpy as np
 
@@ -44,20 +46,20 @@ def score(classifier, size: int, seed: int, families=None) -> dict:
                if sample.label < len(CLASSES)]
     labels = np.array([sample.label for sample in samples])
     extent_bins = np.digitize([seen_extent(sample) for sample in samples], EXTENT_EDGES)
-    clean = classifier.grids(np.stack([sample.voxels for sample in samples]))
+    clean = _read(classifier, np.stack([sample.voxels for sample in samples]))
     results = {"size": size, "seed": seed, "extent_edges": list(EXTENT_EDGES),
                "clean": _figures([clean], labels, extent_bins), "families": {}}
     everything = []
     for family in chosen:
-        probabilities = []
+        readings = []
         for severity in SEVERITIES:
             voxel = family.voxel(classifier.voxel, severity)
             grids = [voxelize(family(sample, severity, stream(seed, family.name, index), spec),
                               voxel) for index, sample in enumerate(samples)]
-            probabilities.append(classifier.grids(np.stack(grids)))
+            readings.append(_read(classifier, np.stack(grids)))
         results["families"][family.name] = {"unit": family.unit, "levels": list(family.levels),
-                                            **_figures(probabilities, labels, extent_bins)}
-        everything += probabilities
+                                            **_figures(readings, labels, extent_bins)}
+        everything += readings
     results["corruptions"] = _figures(everything, labels, extent_bins)
     results["mean_corruption_accuracy"] = float(np.mean(
         [figures["mean_accuracy"] for figures in results["families"].values()]))
@@ -70,15 +72,28 @@ def seen_extent(sample) -> float:
     return float(np.ptp(points, axis=0).max()) if len(points) else 0.0
 
 
-def _figures(probabilities: list[np.ndarray], labels: np.ndarray, extent_bins: np.ndarray
-             ) -> dict:
-    """Accuracy of each of the `probabilities` (one array per severity), and per severity in each
-    bin of the objects' extent (`extent_bins`: the bin of each shape; NaN for an empty bin); over
-    all of them, its mean, ECE and accuracy per class."""
+def _read(classifier, grids: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+    """The classifier's probabilities of grids, and which of them its rejector refuses (None
+    without a rejector)."""
+    if getattr(classifier, "rejector", None) is None:
+        return classifier.grids(grids), None
+    assessment = classifier.assess(grids)
+    return assessment.probabilities, ~assessment.accepted
+
+
+def _figures(readings: list[tuple], labels: np.ndarray, extent_bins: np.ndarray) -> dict:
+    """Accuracy of each of the `readings` (one (probabilities, refused) per severity), and per
+    severity in each bin of the objects' extent (`extent_bins`: the bin of each shape; NaN for an
+    empty bin); over all of them, its mean, ECE and accuracy per class; with a rejector, the
+    fraction it refused at each severity and over all."""
+    probabilities, refused = zip(*readings, strict=True)
     right = [p.argmax(axis=1) == labels for p in probabilities]
     pooled, repeated = np.concatenate(right), np.tile(labels, len(right))
     bins = range(len(EXTENT_EDGES) + 1)
-    return {"accuracy": [float(r.mean()) for r in right],
+    rejection = {} if refused[0] is None else {
+        "refused": [float(r.mean()) for r in refused],
+        "mean_refused": float(np.concatenate(refused).mean())}
+    return rejection | {"accuracy": [float(r.mean()) for r in right],
             "accuracy_by_extent": [[float(r[extent_bins == b].mean()) if (extent_bins == b).any()
                                     else float("nan") for b in bins] for r in right],
             "count_by_extent": [int((extent_bins == b).sum()) for b in bins],

@@ -221,7 +221,7 @@ def test_unknown_family_and_severity_are_one_line_errors(box):
 
 @pytest.mark.slow
 def test_benchmark_scores_a_tiny_split():
-    from benchmarks.robustness import accuracy_table, extent_table, summary_line
+    from benchmarks.robustness import accuracy_table, extent_table, refusal_table, summary_line
     from evaluation.robustness import score
     from model.inference import Classifier
 
@@ -246,3 +246,11 @@ def test_benchmark_scores_a_tiny_split():
                                        strict=True):
             assert np.nansum(np.array(by_extent) * counts) / 8 == pytest.approx(accuracy)
     assert extent_table(results).splitlines()[2].startswith("| clean |")
+    # The shipped checkpoint's rejector (its gate) refuses some of them; the class is not its.
+    for figures in [results["clean"], *results["families"].values()]:
+        assert len(figures["refused"]) == len(figures["accuracy"])
+        assert all(0 <= r <= 1 for r in figures["refused"])
+    assert refusal_table(results).splitlines()[-1].startswith("| **all corruptions** |")
+    plain = score(Classifier("default", rejector=None), 8, 0, ["rim"])
+    assert "refused" not in plain["clean"]
+    assert plain["families"]["rim"]["accuracy"] == results["families"]["rim"]["accuracy"]
