@@ -160,7 +160,7 @@ class Classifier:
         return soften(self._activations(self._inputs(voxels), gate=False)[0], self.temperature)
 
     def activations(self, voxels: np.ndarray) -> Activations:
-        """Logits, penultimate features and the members' logits of occupancy grids."""
+        """Logits, penultimate features, the members' logits and the gate's of occupancy grids."""
         return Activations(*self._activations(self._inputs(voxels))[1:])
 
     def assess(self, voxels: np.ndarray) -> Assessment:
