@@ -112,8 +112,8 @@ def member_folders(checkpoint) -> list[Path]:
     folder = resolve(checkpoint)
     if not is_ensemble(folder):
         return [folder]
-    listing, members = _ensemble_listing(folder)
-    members = members.get("members")
+    listing, entries = _ensemble_listing(folder)
+    members = entries.get("members")
     if (not isinstance(members, list) or not members
             or not all(isinstance(member, str) for member in members)):
         raise InputError(f"{listing}: `members` must be a non-empty list of folders")
