@@ -222,8 +222,77 @@ class SpherePair(NegativeKind):
         return o3d.geometry.TriangleMesh.create_sphere(1.0, resolution=24) + second
 
 
+class Tray(NegativeKind):
+    """A box's shell with a floor, open at the top: walls 4-10 % of its length thick, 0.2-1
+    lengths high."""
+
+    name = "tray"
+    trait = "open"
+
+    def build(self, rng):
+        depth, height = rng.uniform(0.4, 1.0), rng.uniform(0.2, 1.0)
+        wall = rng.uniform(0.04, 0.1)
+        rise = height - wall
+        return (box((1.0, depth, wall))
+                + box((1.0, wall, rise), (0.0, 0.0, wall))
+                + box((1.0, wall, rise), (0.0, depth - wall, wall))
+                + box((wall, depth - 2 * wall, rise), (0.0, wall, wall))
+                + box((wall, depth - 2 * wall, rise), (1.0 - wall, wall, wall)))
+
+
+class Tube(NegativeKind):
+    """A pipe open at both ends: 0.6-2.5 diameters long, its wall 8-25 % of its radius."""
+
+    name = "tube"
+    trait = "hole"
+
+    def build(self, rng):
+        inner, length = 1.0 - rng.uniform(0.08, 0.25), 2.0 * rng.uniform(0.6, 2.5)
+        return sweep([(inner, 0.0), (1.0, 0.0), (1.0, length), (inner, length)])
+
+
+class StarPrism(NegativeKind):
+    """A star of 4-7 points extruded 0.3-1.2 of its width: its notches reach in to 35-60 % of
+    its points' radius."""
+
+    name = "star_prism"
+    trait = "concave"
+
+    def build(self, rng):
+        points = int(rng.integers(4, 8))
+        angles = np.arange(2 * points) * math.pi / points
+        radii = np.where(np.arange(2 * points) % 2 == 0, 1.0, rng.uniform(0.35, 0.6))
+        outline = radii[:, None] * np.stack([np.cos(angles), np.sin(angles)], 1)
+        return extrude(outline, 2.0 * rng.uniform(0.3, 1.2))
+
+
+class Dumbbell(NegativeKind):
+    """Two blocks (each a box or a disc) joined along z by a rod 10-30 % as wide as they are,
+    0.5-1.5 times as long."""
+
+    name = "dumbbell"
+    trait = "concave"
+
+    def build(self, rng):
+        import open3d as o3d
+
+        thickness = rng.uniform(0.2, 0.5, 2)
+        rod = rng.uniform(0.5, 1.5)
+        radius = rng.uniform(0.05, 0.15)
+        rod_mesh = o3d.geometry.TriangleMesh.create_cylinder(radius, rod, SEGMENTS)
+        mesh = rod_mesh.translate((0.0, 0.0, thickness[0] + rod / 2))
+        for bottom, height in ((0.0, thickness[0]), (thickness[0] + rod, thickness[1])):
+            if rng.random() < 0.5:
+                block = box((1.0, 1.0, height), (-0.5, -0.5, bottom))
+            else:
+                block = o3d.geometry.TriangleMesh.create_cylinder(0.5, height, SEGMENTS)
+                block.translate((0.0, 0.0, bottom + height / 2))
+            mesh += block
+        return mesh
+
+
 FAMILIES = (Torus, Bowl, Cup, LBracket, TBracket, Wedge, Pyramid, Tetrahedron, Blob, Fragment,
-            BoxCylinder, SpherePair)
+            BoxCylinder, SpherePair, Tray, Tube, StarPrism, Dumbbell)
 
 
 def bracket_sizes(rng) -> tuple[float, float, float]:
@@ -259,6 +328,22 @@ def lathe(profile):
         a, b = ring(k) + step, ring(k) + turn
         c, d = ring(k + 1) + turn, ring(k + 1) + step
         triangles += [np.stack([a, b, c], 1), np.stack([a, c, d], 1)]
+    return outward(vertices, np.concatenate(triangles))
+
+
+def sweep(profile):
+    """The solid swept by a closed profile of (radius, z) points, all off the axis, turned about
+    the z axis (a ring's or a pipe's section)."""
+    angles = np.linspace(0, 2 * math.pi, SEGMENTS, endpoint=False)
+    around = np.stack([np.cos(angles), np.sin(angles)], 1)
+    vertices = np.concatenate([np.c_[r * around, np.full(SEGMENTS, z)] for r, z in profile])
+    step = np.arange(SEGMENTS)
+    turn = (step + 1) % SEGMENTS
+    triangles = []
+    for k in range(len(profile)):
+        here, there = k * SEGMENTS, (k + 1) % len(profile) * SEGMENTS
+        triangles += [np.stack([here + step, here + turn, there + turn], 1),
+                      np.stack([here + step, there + turn, there + step], 1)]
     return outward(vertices, np.concatenate(triangles))
 
 

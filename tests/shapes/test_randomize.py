@@ -33,12 +33,17 @@ def _pairs(spec, split="train"):
             for i in range(spec.splits[split])]
 
 
+# The families `other` was drawn from when THESIS_DIGEST was taken (later ones change the draw).
+FIRST_NEGATIVES = ("torus", "bowl", "cup", "l_bracket", "t_bracket", "wedge", "pyramid",
+                   "tetrahedron", "blob", "fragment", "box_cylinder", "sphere_pair")
+
+
 def test_off_leaves_the_thesis_dataset_identical():
     digest = hashlib.sha256()
     for other in (0, 6):
         spec = DatasetSpec(splits={"train": 5, "val": 2, "test": 2},
                            proportions={"cube": 8, "cylinder": 8, "cone": 4, "sphere": 6,
-                                        "other": other})
+                                        "other": other}, negatives=FIRST_NEGATIVES)
         for split in generate(spec, workers=1, points=True).values():
             digest.update(split.voxels.tobytes())
             digest.update(np.array([len(points) for points in split.points]).tobytes())
