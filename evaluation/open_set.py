@@ -39,12 +39,7 @@ def measure(classifier: Classifier, checkpoint, scores, target: float, size: int
     recipe = classifier.record["dataset"]
     test = generate(DatasetSpec.from_config(recipe | {"splits": {"test": size}}))["test"]
     known = test.voxels[test.labels < OTHER_INDEX]
-    negatives = {}
-    for number, family in enumerate(families):
-        spec = DatasetSpec.from_config(recipe | {
-            "seed": NEGATIVE_SEED + seed * len(NEGATIVES) + number, "splits": {"test": per_family},
-            "proportions": {"other": 1}, "negatives": [family]})
-        negatives[family] = generate(spec)["test"].voxels
+    negatives = {family: negative_grids(recipe, family, per_family, seed) for family in families}
     held_out = set(families) - trained_families(classifier.record)
     results = {}
     for name in scores:
@@ -66,6 +61,15 @@ def measure(classifier: Classifier, checkpoint, scores, target: float, size: int
                                  "rejected": float(np.mean(~rejector.passes(real_scores)))}
         results[name] = row
     return results
+
+
+def negative_grids(recipe: dict, family: str, count: int, seed: int) -> np.ndarray:
+    """`count` shapes of a negative family, generated and voxelized as `recipe` does, from a
+    stream of their own: the same whichever other families are measured beside them."""
+    spec = DatasetSpec.from_config(recipe | {
+        "seed": NEGATIVE_SEED + seed * len(NEGATIVES) + list(NEGATIVES).index(family),
+        "splits": {"test": count}, "proportions": {"other": 1}, "negatives": [family]})
+    return generate(spec)["test"].voxels
 
 
 def real_other_grids(classifier: Classifier, manifest) -> np.ndarray:

@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 
 from benchmarks.open_set import summary_line, table
-from evaluation.open_set import default_scores, measure, trained_families
+from evaluation.open_set import default_scores, measure, negative_grids, trained_families
 from model.inference import Classifier
+from shapes.dataset import DatasetSpec
 
 
 def test_families_trained_on_come_from_the_recipe():
@@ -15,6 +16,15 @@ def test_families_trained_on_come_from_the_recipe():
     # An ensemble's members are trained on the four; its gate, on the negatives it names.
     gated = {"dataset": {"proportions": {"cube": 1}}, "gate": record}
     assert trained_families(gated) == {"torus", "bowl"}
+
+
+def test_each_familys_shapes_come_from_a_stream_of_their_own():
+    recipe = DatasetSpec(splits={"test": 3}).to_config()
+    tubes = negative_grids(recipe, "tube", 3, 0)
+    assert tubes.shape == (3, 30, 30, 30) and tubes.any(axis=(1, 2, 3)).all()
+    assert (negative_grids(recipe, "tube", 3, 0) == tubes).all()
+    assert not (negative_grids(recipe, "tube", 3, 1) == tubes).all()
+    assert not (negative_grids(recipe, "tray", 3, 0) == tubes).all()
 
 
 @pytest.mark.slow
