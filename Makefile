@@ -81,13 +81,12 @@ study-%: setup
 # (about 6 hours on 2 cores in all), then assembled and scored (model.ensemble), replacing the
 # folder whole.
 MEMBERS := robust_s0 full_s1 clean48000_s1 full_s2
-GATE := gate_s4
+GATE := gate16_s4
 MEMBER_robust_s0 := experiment=pretrained
 MEMBER_full_s1 := experiment=pretrained randomize=full seed=1
 MEMBER_clean48000_s1 := seed=1 splits.train=48000
 MEMBER_full_s2 := experiment=pretrained randomize=full seed=2
-MEMBER_gate_s4 := experiment=pretrained randomize=full proportions=open_set seed=4 \
-  'negatives=[torus,bowl,cup,l_bracket,t_bracket,wedge,pyramid,tetrahedron,blob,fragment,box_cylinder,sphere_pair]'
+MEMBER_gate16_s4 := experiment=pretrained randomize=full proportions=open_set seed=4
 
 outputs/pretrained/%/metrics.json: | setup
 	$(PY) train.py $(MEMBER_$*) train.export=outputs/pretrained/$*

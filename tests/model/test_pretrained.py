@@ -54,9 +54,9 @@ def test_the_default_checkpoint_gives_the_logits_it_was_shipped_with(shipped):
               [-0.8221054, -1.3850487, -1.7888434, -1.9447031]]
     # Its gate's logits (the four classes and `other`): the solid ball, which no view of a
     # sphere is, it takes for `other`.
-    gate = [[-65.86528, -12.138168, -15.981631, 28.242136, 39.753159],
-            [7.4033031, 4.5433989, -11.086451, -7.5891008, 3.8449492],
-            [0.079936005, 1.3925742, -2.2108929, -1.8982590, -0.20084682]]
+    gate = [[-62.488525, -3.7964902, -6.7207389, 27.195261, 28.526398],
+            [5.778266, 4.1896129, -14.647546, -3.4159775, 0.59111816],
+            [0.1726349, 1.4842005, -0.54486167, -1.3520994, -1.287998]]
     voxels = np.stack([ball, box, speckle])
     activations = classifier.activations(voxels)
     assert np.allclose(activations.logits, before, rtol=1e-5, atol=1e-5)
