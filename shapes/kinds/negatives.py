@@ -267,8 +267,8 @@ class StarPrism(NegativeKind):
 
 
 class Dumbbell(NegativeKind):
-    """Two blocks (each a box or a disc) joined along z by a rod 10-30 % as wide as they are,
-    0.5-1.5 times as long."""
+    """Two blocks (each a box or a disc, 0.2-0.5 of its width thick) joined along z by a rod
+    10-30 % as wide as they are and 0.5-1.5 of their width long."""
 
     name = "dumbbell"
     trait = "concave"
