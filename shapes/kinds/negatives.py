@@ -325,9 +325,7 @@ def lathe(profile):
                  np.stack([np.ones(SEGMENTS, int), ring(len(rings) - 1) + step,
                            ring(len(rings) - 1) + turn], 1)]
     for k in range(len(rings) - 1):
-        a, b = ring(k) + step, ring(k) + turn
-        c, d = ring(k + 1) + turn, ring(k + 1) + step
-        triangles += [np.stack([a, b, c], 1), np.stack([a, c, d], 1)]
+        triangles += band(ring(k), ring(k + 1))
     return outward(vertices, np.concatenate(triangles))
 
 
@@ -337,14 +335,18 @@ def sweep(profile):
     angles = np.linspace(0, 2 * math.pi, SEGMENTS, endpoint=False)
     around = np.stack([np.cos(angles), np.sin(angles)], 1)
     vertices = np.concatenate([np.c_[r * around, np.full(SEGMENTS, z)] for r, z in profile])
+    triangles = [triangle for k in range(len(profile))
+                 for triangle in band(k * SEGMENTS, (k + 1) % len(profile) * SEGMENTS)]
+    return outward(vertices, np.concatenate(triangles))
+
+
+def band(here: int, there: int) -> list[np.ndarray]:
+    """The triangles joining two rings of SEGMENTS vertices, starting at indices `here` and
+    `there`."""
     step = np.arange(SEGMENTS)
     turn = (step + 1) % SEGMENTS
-    triangles = []
-    for k in range(len(profile)):
-        here, there = k * SEGMENTS, (k + 1) % len(profile) * SEGMENTS
-        triangles += [np.stack([here + step, here + turn, there + turn], 1),
-                      np.stack([here + step, there + turn, there + step], 1)]
-    return outward(vertices, np.concatenate(triangles))
+    return [np.stack([here + step, here + turn, there + turn], 1),
+            np.stack([here + step, there + turn, there + step], 1)]
 
 
 def extrude(outline, thickness):
