@@ -24,8 +24,10 @@ TRAITS = {
     "bumpy": "round, but its radius about its best-fit sphere varies by 15 % or more",
     "slanted": "planar faces meeting at angles no box has",
     "thin": "thinner than any box or cylinder the primitives' ranges give",
+    "cut": "a flat face, a twentieth of its surface or more, oblique to each of its axes",
 }
 SEGMENTS = 48  # around a circle, as the primitives' meshes have
+OBLIQUE_DEG = 20.0  # a cut's least angle to each of the primitive's axes
 
 
 class NegativeKind(ShapeKind):
@@ -36,14 +38,15 @@ class NegativeKind(ShapeKind):
     trait: str = ""
 
     @abstractmethod
-    def build(self, rng: np.random.Generator):
-        """A random closed Open3D TriangleMesh of the family, at any scale and position."""
+    def build(self, rng: np.random.Generator, spec):
+        """A random closed Open3D TriangleMesh of the family, at any scale and position; spec (a
+        PrimitiveSpec) is what the families made of primitives draw them from."""
 
     def local_mesh(self, rng: np.random.Generator, spec) -> tuple[np.ndarray, np.ndarray]:
         """Float vertices (V x 3) and uint32 triangles of a random shape of the family, centred on
         its bounding box, its largest extent drawn uniformly from spec.size (a PrimitiveSpec)."""
         size = rng.uniform(*spec.size)
-        mesh = self.build(rng)
+        mesh = self.build(rng, spec)
         vertices = np.asarray(mesh.vertices)
         low, high = vertices.min(axis=0), vertices.max(axis=0)
         vertices = (vertices - (low + high) / 2) * (size / (high - low).max())
@@ -57,7 +60,7 @@ class Torus(NegativeKind):
     name = "torus"
     trait = "hole"
 
-    def build(self, rng):
+    def build(self, rng, spec):
         import open3d as o3d
 
         return o3d.geometry.TriangleMesh.create_torus(
@@ -70,7 +73,7 @@ class Bowl(NegativeKind):
     name = "bowl"
     trait = "open"
 
-    def build(self, rng):
+    def build(self, rng, spec):
         # The rim's angle from the bottom, seen from the sphere's centre.
         opening = math.radians(rng.uniform(55.0, 90.0))
         inner = 1.0 - rng.uniform(0.04, 0.1)
@@ -86,7 +89,7 @@ class Cup(NegativeKind):
     name = "cup"
     trait = "open"
 
-    def build(self, rng):
+    def build(self, rng, spec):
         height = 2.0 * rng.uniform(0.4, 1.5)
         wall = rng.uniform(0.04, 0.1)
         return lathe([(0.0, 0.0), (1.0, 0.0), (1.0, height), (1.0 - wall, height),
@@ -99,7 +102,7 @@ class LBracket(NegativeKind):
     name = "l_bracket"
     trait = "concave"
 
-    def build(self, rng):
+    def build(self, rng, spec):
         width, thickness, height = bracket_sizes(rng)
         return box((1.0, width, thickness)) + box((thickness, width, height - thickness),
                                                  (0.0, 0.0, thickness))
@@ -111,7 +114,7 @@ class TBracket(NegativeKind):
     name = "t_bracket"
     trait = "concave"
 
-    def build(self, rng):
+    def build(self, rng, spec):
         width, thickness, height = bracket_sizes(rng)
         return box((1.0, width, thickness)) + box((thickness, width, height - thickness),
                                                  ((1.0 - thickness) / 2, 0.0, thickness))
@@ -123,7 +126,7 @@ class Wedge(NegativeKind):
     name = "wedge"
     trait = "slanted"
 
-    def build(self, rng):
+    def build(self, rng, spec):
         apex, height, width = rng.uniform(0.0, 0.5), rng.uniform(0.3, 1.2), rng.uniform(0.3, 1.0)
         section = [(0.0, 0.0), (1.0, 0.0), (apex, height)]
         return convex([(x, y, z) for x, z in section for y in (0.0, width)])
@@ -135,7 +138,7 @@ class Pyramid(NegativeKind):
     name = "pyramid"
     trait = "slanted"
 
-    def build(self, rng):
+    def build(self, rng, spec):
         base = [(x, y, 0.0) for x in (-0.5, 0.5) for y in (-0.5, 0.5)]
         return convex([*base, (0.0, 0.0, rng.uniform(0.4, 1.5))])
 
@@ -146,7 +149,7 @@ class Tetrahedron(NegativeKind):
     name = "tetrahedron"
     trait = "slanted"
 
-    def build(self, rng):
+    def build(self, rng, spec):
         corners = np.array([[1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1]], dtype=float)
         return convex(corners * rng.uniform(0.6, 1.0, 3))
 
@@ -158,7 +161,7 @@ class Blob(NegativeKind):
     name = "blob"
     trait = "bumpy"
 
-    def build(self, rng):
+    def build(self, rng, spec):
         import open3d as o3d
 
         mesh = o3d.geometry.TriangleMesh.create_sphere(1.0, resolution=24)
@@ -180,7 +183,7 @@ class Fragment(NegativeKind):
     name = "fragment"
     trait = "thin"
 
-    def build(self, rng):
+    def build(self, rng, spec):
         corners = int(rng.integers(5, 10))
         angles = (np.arange(corners) + rng.uniform(-0.3, 0.3, corners)) * 2 * math.pi / corners
         outline = rng.uniform(0.5, 1.0, (corners, 1)) * np.stack([np.cos(angles),
@@ -195,7 +198,7 @@ class BoxCylinder(NegativeKind):
     name = "box_cylinder"
     trait = "concave"
 
-    def build(self, rng):
+    def build(self, rng, spec):
         import open3d as o3d
 
         depth, height = rng.uniform(0.5, 1.0), rng.uniform(0.2, 0.6)
@@ -213,7 +216,7 @@ class SpherePair(NegativeKind):
     name = "sphere_pair"
     trait = "concave"
 
-    def build(self, rng):
+    def build(self, rng, spec):
         import open3d as o3d
 
         small = rng.uniform(0.5, 1.0)
@@ -229,7 +232,7 @@ class Tray(NegativeKind):
     name = "tray"
     trait = "open"
 
-    def build(self, rng):
+    def build(self, rng, spec):
         depth, height = rng.uniform(0.4, 1.0), rng.uniform(0.2, 1.0)
         wall = rng.uniform(0.04, 0.1)
         rise = height - wall
@@ -246,7 +249,7 @@ class Tube(NegativeKind):
     name = "tube"
     trait = "hole"
 
-    def build(self, rng):
+    def build(self, rng, spec):
         inner, length = 1.0 - rng.uniform(0.08, 0.25), 2.0 * rng.uniform(0.6, 2.5)
         return sweep([(inner, 0.0), (1.0, 0.0), (1.0, length), (inner, length)])
 
@@ -258,7 +261,7 @@ class StarPrism(NegativeKind):
     name = "star_prism"
     trait = "concave"
 
-    def build(self, rng):
+    def build(self, rng, spec):
         points = int(rng.integers(4, 8))
         angles = np.arange(2 * points) * math.pi / points
         radii = np.where(np.arange(2 * points) % 2 == 0, 1.0, rng.uniform(0.35, 0.6))
@@ -273,7 +276,7 @@ class Dumbbell(NegativeKind):
     name = "dumbbell"
     trait = "concave"
 
-    def build(self, rng):
+    def build(self, rng, spec):
         import open3d as o3d
 
         thickness = rng.uniform(0.2, 0.5, 2)
@@ -291,8 +294,57 @@ class Dumbbell(NegativeKind):
         return mesh
 
 
+class Glued(NegativeKind):
+    """Any two of the four primitives, each drawn as the generator draws them: the second 40-90 %
+    of the first's size, in any attitude, set against the first's surface in a random direction
+    and sunk into it by up to a fifth of its own reach. Redrawn until the two fill less than 85 %
+    of their convex hull (a small box flat on a large one is no composite)."""
+
+    name = "glued"
+    trait = "concave"
+
+    def build(self, rng, spec):
+        from scipy.spatial import ConvexHull
+        from scipy.spatial.transform import Rotation
+
+        while True:
+            first_vertices, first_triangles = primitive_solid(rng, spec, 1.0)
+            second_vertices, second_triangles = primitive_solid(rng, spec, rng.uniform(0.4, 0.9))
+            second_vertices = second_vertices @ Rotation.random(random_state=rng).as_matrix().T
+            direction = rng.normal(size=3)
+            direction /= np.linalg.norm(direction)
+            distance = (reach(first_vertices, direction)
+                        + rng.uniform(0.8, 1.0) * reach(second_vertices, -direction))
+            vertices = np.concatenate([first_vertices, second_vertices + distance * direction])
+            triangles = np.concatenate([first_triangles, second_triangles + len(first_vertices)])
+            if volume(vertices, triangles) < 0.85 * ConvexHull(vertices).volume:
+                return mesh_of(vertices, triangles)
+
+
+class Sliced(NegativeKind):
+    """One of the four primitives, drawn as the generator draws it, cut by one or two planes each
+    20 degrees or more from every one of its axes and taking away 25-55 % of its extent across
+    the plane. Redrawn until a cut face is 8 % of the surface or more."""
+
+    name = "sliced"
+    trait = "cut"
+
+    def build(self, rng, spec):
+        from scipy.spatial import ConvexHull
+
+        while True:
+            vertices, triangles = primitive_solid(rng, spec, 1.0)
+            normals = [oblique_direction(rng) for _ in range(int(rng.integers(1, 3)))]
+            for normal in normals:
+                vertices = slice_off(vertices, triangles, normal, rng.uniform(0.25, 0.55))
+                triangles = ConvexHull(vertices).simplices
+            mesh = convex(vertices)
+            if max(face_fraction(mesh, normal) for normal in normals) >= 0.08:
+                return mesh
+
+
 FAMILIES = (Torus, Bowl, Cup, LBracket, TBracket, Wedge, Pyramid, Tetrahedron, Blob, Fragment,
-            BoxCylinder, SpherePair, Tray, Tube, StarPrism, Dumbbell)
+            BoxCylinder, SpherePair, Tray, Tube, StarPrism, Dumbbell, Glued, Sliced)
 
 
 def bracket_sizes(rng) -> tuple[float, float, float]:
@@ -382,12 +434,72 @@ def convex(points):
     return mesh_of(points, triangles)
 
 
+def primitive_solid(rng, spec, size: float) -> tuple[np.ndarray, np.ndarray]:
+    """A random one of the four primitives, its dims drawn from spec and scaled so its largest
+    extent is `size`: vertices centred on its bounding box and triangles."""
+    from shapes.kinds import KINDS  # the registry imports this module
+
+    kind = list(KINDS.values())[rng.integers(len(KINDS))]
+    dims = kind.sample_dims(rng, spec)
+    vertices, triangles = kind.unit_mesh
+    return vertices * dims * (size / dims.max()), triangles.astype(np.int64)
+
+
+def reach(vertices, direction) -> float:
+    """How far the convex hull of `vertices` reaches from the origin (inside it) along a unit
+    direction."""
+    from scipy.spatial import ConvexHull
+
+    equations = ConvexHull(vertices).equations  # rows (n, c): n . x + c <= 0 inside
+    facing = equations[:, :3] @ direction
+    return float(np.min(-equations[facing > 0, 3] / facing[facing > 0]))
+
+
+def oblique_direction(rng) -> np.ndarray:
+    """A random unit vector OBLIQUE_DEG or more from each axis, both ways."""
+    while True:
+        direction = rng.normal(size=3)
+        direction /= np.linalg.norm(direction)
+        if np.abs(direction).max() <= math.cos(math.radians(OBLIQUE_DEG)):
+            return direction
+
+
+def slice_off(vertices, triangles, normal, fraction) -> np.ndarray:
+    """The points whose convex hull is the convex solid (vertices, triangles) cut by a plane
+    across `normal` that takes away `fraction` of its extent along it: the vertices kept and
+    where the edges cross the plane."""
+    height = vertices @ normal
+    level = height.max() - fraction * np.ptp(height)
+    edges = triangles[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
+    low, high = height[edges[:, 0]], height[edges[:, 1]]
+    crossing = (low - level) * (high - level) < 0
+    start, end = vertices[edges[crossing, 0]], vertices[edges[crossing, 1]]
+    along = (level - low[crossing]) / (high[crossing] - low[crossing])
+    return np.concatenate([vertices[height <= level], start + along[:, None] * (end - start)])
+
+
+def face_fraction(mesh, normal) -> float:
+    """The share of a mesh's surface facing along a unit normal (within a degree)."""
+    vertices, triangles = np.asarray(mesh.vertices), np.asarray(mesh.triangles)
+    corners = vertices[triangles]
+    areas = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+    size = np.linalg.norm(areas, axis=1)
+    facing = areas @ normal > math.cos(math.radians(1.0)) * size
+    return float(size[facing].sum() / size.sum())
+
+
+def volume(vertices, triangles) -> float:
+    """The signed volume a closed surface encloses (positive when its normals point outward;
+    overlapping parts count twice)."""
+    corners = vertices[triangles]
+    return float(np.einsum("ij,ij->i", corners[:, 0],
+                           np.cross(corners[:, 1], corners[:, 2])).sum() / 6)
+
+
 def outward(vertices, triangles):
     """A mesh of a closed surface, its triangles turned so their normals point outward (a
     positive enclosed volume)."""
-    corners = vertices[triangles]
-    volume = np.einsum("ij,ij->i", corners[:, 0], np.cross(corners[:, 1], corners[:, 2])).sum()
-    return mesh_of(vertices, triangles if volume > 0 else triangles[:, ::-1])
+    return mesh_of(vertices, triangles if volume(vertices, triangles) > 0 else triangles[:, ::-1])
 
 
 def mesh_of(vertices, triangles):

@@ -77,6 +77,19 @@ def is_thin(vertices, triangles) -> bool:
     return extents.min() < min(SPEC.box_aspect[0], SPEC.cylinder_aspect[0]) * extents.max()
 
 
+def has_cut(vertices, triangles) -> bool:
+    """A flat face (triangles facing the same way, within a degree), 5 % of the surface or more,
+    15 degrees or more from each local axis; a primitive's facets off its axes are its sides'
+    strips, each a 48th of them."""
+    corners = vertices[triangles]
+    areas = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+    size = np.linalg.norm(areas, axis=1)
+    normals = areas / size[:, None]
+    facing = normals @ normals.T > np.cos(np.radians(1))
+    oblique = np.abs(normals).max(axis=1) < np.cos(np.radians(15))
+    return bool((oblique & (facing @ size >= 0.05 * size.sum())).any())
+
+
 # Each trait's test and the primitives it tells a family apart from (a box is bumpy about a
 # sphere's centre, but it is no blob: the blob has no planes).
 TRAIT_TESTS = {
@@ -86,6 +99,7 @@ TRAIT_TESTS = {
     "bumpy": (is_bumpy, ("sphere",)),
     "slanted": (is_slanted, ("cube",)),
     "thin": (is_thin, ("cube", "cylinder")),
+    "cut": (has_cut, CLASSES),
 }
 
 
