@@ -7,10 +7,13 @@ For each score of model.openset, a rejector is fitted on the checkpoint's recipe
 `target` false rejection on its validation split) and measured on the four classes' shapes of its
 test split (false rejection), on `per_family` shapes of each negative family of
 shapes.kinds.NEGATIVES (AUROC, rejected at the threshold), and on the `other` objects of a real
-manifest, each cut out and scored whole. A family is `held out` when the checkpoint's training
-data had none of it (every family, for a model trained without `other`). Writes table.md and
-open_set.json into the run folder; the last line is `heldout_auroc=X heldout_rejection=Y
-false_rejection=Z` for the first score, over the held-out families.
+manifest, each cut out and scored whole; and each family's rejection at the threshold that rejects
+`target` of the test split's four classes (the ROC's point, as "rejected at 5 % false
+rejection" is read in the open-set literature). A family is `held out` when the checkpoint's
+training data had none of it (every family, for a model trained without `other`). Writes
+table.md and open_set.json into the run folder; the last line is `heldout_auroc=X
+heldout_rejection=Y false_rejection=Z heldout_rejection_at_target=W` for the first score, over
+the held-out families.
 """
 
 import sys
@@ -27,23 +30,27 @@ from shapes import InputError
 from shapes.atomic import atomic_path, write_json
 
 
-def table(results: dict) -> str:
-    """Markdown: a row per family (held out marked), AUROC and rejection per score."""
+def table(results: dict, target: float) -> str:
+    """Markdown: a row per family (held out marked); per score its AUROC, the fraction rejected at
+    the fitted threshold and at the test's `target` false rejection."""
     names = list(results)
-    header = "| family | held out | " + " | ".join(f"{n} AUROC | {n} rejected" for n in names)
-    rows = [header + " |", "|---" * (2 + 2 * len(names)) + "|"]
+    header = "| family | held out | " + " | ".join(
+        f"{n} AUROC | {n} rejected | {n} at {target:.0%}" for n in names)
+    rows = [header + " |", "|---" * (2 + 3 * len(names)) + "|"]
+
+    def cells(figures: dict) -> str:
+        return (f"{figures['auroc']:.3f} | {figures['rejected']:.3f} | "
+                f"{figures['rejected_at_target']:.3f}")
+
     first = results[names[0]]
     for family, figures in first["families"].items():
-        cells = [f"{results[n]['families'][family]['auroc']:.3f} | "
-                 f"{results[n]['families'][family]['rejected']:.3f}" for n in names]
         rows.append(f"| {family} | {'yes' if figures['held_out'] else 'no'} | "
-                    + " | ".join(cells) + " |")
+                    + " | ".join(cells(results[n]["families"][family]) for n in names) + " |")
     if "real_other" in first:
-        rows.append(f"| real `other` ({first['real_other']['n']}) | yes | " + " | ".join(
-            f"{results[n]['real_other']['auroc']:.3f} | {results[n]['real_other']['rejected']:.3f}"
-            for n in names) + " |")
+        rows.append(f"| real `other` ({first['real_other']['n']}) | yes | "
+                    + " | ".join(cells(results[n]["real_other"]) for n in names) + " |")
     rows.append("| false rejection (four classes) | | " + " | ".join(
-        f" | {results[n]['false_rejection']:.3f}" for n in names) + " |")
+        f" | {results[n]['false_rejection']:.3f} | {target:.3f}" for n in names) + " |")
     return "\n".join(rows)
 
 
@@ -55,7 +62,8 @@ def summary_line(results: dict) -> str:
 
     return (f"heldout_auroc={fmt(first['heldout_auroc'])} "
             f"heldout_rejection={fmt(first['heldout_rejection'])} "
-            f"false_rejection={first['false_rejection']:.4f}")
+            f"false_rejection={first['false_rejection']:.4f} "
+            f"heldout_rejection_at_target={fmt(first['heldout_rejection_at_target'])}")
 
 
 @hydra.main(version_base="1.3", config_path="../configs", config_name="open_set")
@@ -80,7 +88,7 @@ def main(config: DictConfig) -> None:
     run.mkdir(parents=True, exist_ok=True)
     write_json(run / "open_set.json", {"checkpoint": str(config.checkpoint), "wall_s": wall,
                                        "target": config.target, "scores": results})
-    text = table(results)
+    text = table(results, config.target)
     with atomic_path(run / "table.md") as tmp:
         tmp.write_text(f"Open-set figures of checkpoint={config.checkpoint} at "
                        f"{config.target:.0%} false rejection ({wall} s)\n\n{text}\n\n"

@@ -8,7 +8,7 @@ import numpy as np
 from evaluation.harness import SceneCache
 from evaluation.labels import OTHER, read_manifest
 from model.inference import Classifier
-from model.openset import OTHER_INDEX, SCORES, auroc, fit_for_checkpoint
+from model.openset import OTHER_INDEX, SCORES, auroc, fit_for_checkpoint, rejection_at
 from pipeline.scene import PipelineSpec
 from shapes.dataset import DatasetSpec, generate
 from shapes.kinds import NEGATIVES, get_negative
@@ -34,7 +34,9 @@ def default_scores(classifier: Classifier) -> list[str]:
 def measure(classifier: Classifier, checkpoint, scores, target: float, size: int,
             per_family: int, families, seed: int, real_grids: np.ndarray | None) -> dict:
     """Per score: its threshold, false rejection on the recipe's test split, AUROC and rejection
-    of each family (and of the real `other` objects)."""
+    of each family (and of the real `other` objects): at the threshold fitted on the validation
+    split (`rejected`) and at the one that rejects `target` of the test split's four classes
+    (`rejected_at_target`, the ROC's point)."""
     families = list(NEGATIVES) if families is None else [get_negative(f).name for f in families]
     recipe = classifier.record["dataset"]
     test = generate(DatasetSpec.from_config(recipe | {"splits": {"test": size}}))["test"]
@@ -51,14 +53,18 @@ def measure(classifier: Classifier, checkpoint, scores, target: float, size: int
             out_scores = rejector.scores(*classifier.activations(grids))
             row["families"][family] = {
                 "held_out": family in held_out, "auroc": auroc(in_scores, out_scores),
-                "rejected": float(np.mean(~rejector.passes(out_scores)))}
+                "rejected": float(np.mean(~rejector.passes(out_scores))),
+                "rejected_at_target": rejection_at(in_scores, out_scores, target)}
         out = [f for f in row["families"].values() if f["held_out"]]
-        row["heldout_auroc"] = float(np.mean([f["auroc"] for f in out])) if out else None
-        row["heldout_rejection"] = float(np.mean([f["rejected"] for f in out])) if out else None
+        for key, figure in (("heldout_auroc", "auroc"), ("heldout_rejection", "rejected"),
+                            ("heldout_rejection_at_target", "rejected_at_target")):
+            row[key] = float(np.mean([f[figure] for f in out])) if out else None
         if real_grids is not None and len(real_grids):
             real_scores = rejector.scores(*classifier.activations(real_grids))
             row["real_other"] = {"n": len(real_grids), "auroc": auroc(in_scores, real_scores),
-                                 "rejected": float(np.mean(~rejector.passes(real_scores)))}
+                                 "rejected": float(np.mean(~rejector.passes(real_scores))),
+                                 "rejected_at_target": rejection_at(in_scores, real_scores,
+                                                                    target)}
         results[name] = row
     return results
 

@@ -42,11 +42,16 @@ def test_every_family_is_measured_against_the_four_classes():
             # The gate was trained on every family: none is held out.
             assert not figures["held_out"] and 0 <= figures["auroc"] <= 1
             assert 0 <= figures["rejected"] <= 1
+            # The threshold rejecting 10 % of the test's four classes lies above the fitted one
+            # when that rejects fewer of them, and so rejects at least as many negatives.
+            at_target, fitted = figures["rejected_at_target"], figures["rejected"]
+            assert at_target >= fitted if row["false_rejection"] <= 0.1 else at_target <= fitted
         assert 0 <= row["false_rejection"] <= 0.5
         assert row["heldout_auroc"] is None
     # The gate rejects what it was trained on; the four nets' disagreement hardly any of it.
     rejected = {name: sum(f["rejected"] for f in row["families"].values())
                 for name, row in results.items()}
     assert rejected["not_other"] >= 1.0 > rejected["mutual_information"]
-    assert "| tetrahedron | no |" in table(results)
+    assert "| tetrahedron | no |" in table(results, 0.1)
+    assert "not_other at 10%" in table(results, 0.1)
     assert summary_line(results).startswith("heldout_auroc=none")
