@@ -14,7 +14,7 @@ splits:
   test: 300
 # The negative families an `other` shape is drawn from (used only where proportions.other > 0).
 negatives: [torus, bowl, cup, l_bracket, t_bracket, wedge, pyramid, tetrahedron, blob, fragment,
-            box_cylinder, sphere_pair, tray, tube, star_prism, dumbbell, glued, sliced]
+            box_cylinder, sphere_pair, tray, tube, star_prism, dumbbell, glued, sliced, shell]
 views: [1, 1]       # views merged per shape, drawn from this range (the thesis merges 4-7)
 rim:                # floor left around the base, as a real segmentation leaves it
   probability: 0.5

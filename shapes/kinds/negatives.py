@@ -343,8 +343,40 @@ class Sliced(NegativeKind):
                 return mesh
 
 
+class Shell(NegativeKind):
+    """One of the four primitives, drawn as the generator draws it, hollowed and cut open across
+    one of its axes (turned to local z, the opening up when it stands), 10-50 % of its extent
+    along it taken away: a bowl, a cup, a trough, a tray, a funnel. The cavity is the solid shrunk
+    to 80-92 % about the middle of the opening, so the wall thickens away from the rim. Redrawn
+    until a vertical line through the middle of its bounding box passes through the mouth and
+    down into the cavity past that middle (a cone cut along its side near the apex is open only
+    beside its middle)."""
+
+    name = "shell"
+    trait = "open"
+
+    def build(self, rng, spec):
+        from scipy.spatial import ConvexHull
+
+        while True:
+            vertices, triangles = primitive_solid(rng, spec, 1.0)
+            vertices = (np.roll(vertices, int(rng.integers(3)), axis=1)
+                        * [1.0, 1.0, rng.choice([-1, 1])])
+            solid = convex(slice_off(vertices, triangles, np.eye(3)[2], rng.uniform(0.1, 0.5)))
+            vertices, triangles = np.asarray(solid.vertices), np.asarray(solid.triangles)
+            opening = (vertices[triangles][..., 2] > vertices[:, 2].max() - 1e-9).all(axis=1)
+            rim = vertices[np.unique(triangles[opening])]
+            middle = rim.mean(axis=0)
+            inner = middle + rng.uniform(0.8, 0.92) * (vertices - middle)
+            centre = (vertices.min(axis=0) + vertices.max(axis=0)) / 2
+            bottom, top = vertical_span(ConvexHull(inner), centre[:2])
+            if bottom < centre[2] and top > middle[2] - 1e-9:
+                return mesh_of(np.concatenate([vertices, inner]),
+                               rim_and_walls(triangles[~opening], len(vertices)))
+
+
 FAMILIES = (Torus, Bowl, Cup, LBracket, TBracket, Wedge, Pyramid, Tetrahedron, Blob, Fragment,
-            BoxCylinder, SpherePair, Tray, Tube, StarPrism, Dumbbell, Glued, Sliced)
+            BoxCylinder, SpherePair, Tray, Tube, StarPrism, Dumbbell, Glued, Sliced, Shell)
 
 
 def bracket_sizes(rng) -> tuple[float, float, float]:
@@ -486,6 +518,30 @@ def face_fraction(mesh, normal) -> float:
     size = np.linalg.norm(areas, axis=1)
     facing = areas @ normal > math.cos(math.radians(1.0)) * size
     return float(size[facing].sum() / size.sum())
+
+
+def vertical_span(hull, xy) -> tuple[float, float]:
+    """Where the vertical line through `xy` enters and leaves a convex hull (a scipy
+    ConvexHull): its lowest and highest z inside it (bottom > top: it misses)."""
+    normals, offsets = hull.equations[:, :3], hull.equations[:, 3]  # n . x + c <= 0 inside
+    up, down = normals[:, 2] > 1e-12, normals[:, 2] < -1e-12
+    bound = [-(normals[k, :2] @ xy + offsets[k]) / normals[k, 2] for k in (down, up)]
+    return float(bound[0].max()), float(bound[1].min())
+
+
+def rim_and_walls(walls, count: int) -> np.ndarray:
+    """The triangles of a hollow shell open where an outer surface (`walls`, a closed surface's
+    triangles less those of its opening, outward) has its boundary: the walls, the same walls
+    turned inward on the cavity's vertices (`count` further on) and a rim joining the two along
+    the opening's edge."""
+    edges = walls[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
+    # An edge of the opening is walked one way only by the walls.
+    walked = {tuple(edge) for edge in edges.tolist()}
+    edge = np.array([e for e in edges.tolist() if (e[1], e[0]) not in walked]).reshape(-1, 2)
+    start, end = edge[:, 0], edge[:, 1]
+    rim = np.concatenate([np.stack([end, start, start + count], 1),
+                          np.stack([end, start + count, end + count], 1)])
+    return np.concatenate([walls, walls[:, ::-1] + count, rim])
 
 
 def volume(vertices, triangles) -> float:
