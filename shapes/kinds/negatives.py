@@ -295,10 +295,11 @@ class Dumbbell(NegativeKind):
 
 
 class Glued(NegativeKind):
-    """Any two of the four primitives, each drawn as the generator draws them: the second 40-90 %
+    """Any two of the four primitives, each drawn as the generator draws them: the second 60-100 %
     of the first's size, in any attitude, set against the first's surface in a random direction
-    and sunk into it by up to a fifth of its own reach. Redrawn until the two fill less than 85 %
-    of their convex hull (a small box flat on a large one is no composite)."""
+    and sunk into it by up to a tenth of its own reach. Redrawn until the two fill less than 75 %
+    of their convex hull: a view of the pair then shows both (a small box flat on a large one, or
+    a small ball half sunk into it, is seen as one primitive)."""
 
     name = "glued"
     trait = "concave"
@@ -309,22 +310,23 @@ class Glued(NegativeKind):
 
         while True:
             first_vertices, first_triangles = primitive_solid(rng, spec, 1.0)
-            second_vertices, second_triangles = primitive_solid(rng, spec, rng.uniform(0.4, 0.9))
+            second_vertices, second_triangles = primitive_solid(rng, spec, rng.uniform(0.6, 1.0))
             second_vertices = second_vertices @ Rotation.random(random_state=rng).as_matrix().T
             direction = rng.normal(size=3)
             direction /= np.linalg.norm(direction)
             distance = (reach(first_vertices, direction)
-                        + rng.uniform(0.8, 1.0) * reach(second_vertices, -direction))
+                        + rng.uniform(0.9, 1.0) * reach(second_vertices, -direction))
             vertices = np.concatenate([first_vertices, second_vertices + distance * direction])
             triangles = np.concatenate([first_triangles, second_triangles + len(first_vertices)])
-            if volume(vertices, triangles) < 0.85 * ConvexHull(vertices).volume:
+            if volume(vertices, triangles) < 0.75 * ConvexHull(vertices).volume:
                 return mesh_of(vertices, triangles)
 
 
 class Sliced(NegativeKind):
     """One of the four primitives, drawn as the generator draws it, cut by one or two planes each
-    20 degrees or more from every one of its axes and taking away 25-55 % of its extent across
-    the plane. Redrawn until a cut face is 8 % of the surface or more."""
+    20 degrees or more from every one of its axes and taking away 35-60 % of its extent across
+    the plane. Redrawn until a cut face is 15 % of the surface or more: a shallow cut is seen as
+    the primitive from most sides."""
 
     name = "sliced"
     trait = "cut"
@@ -336,10 +338,10 @@ class Sliced(NegativeKind):
             vertices, triangles = primitive_solid(rng, spec, 1.0)
             normals = [oblique_direction(rng) for _ in range(int(rng.integers(1, 3)))]
             for normal in normals:
-                vertices = slice_off(vertices, triangles, normal, rng.uniform(0.25, 0.55))
+                vertices = slice_off(vertices, triangles, normal, rng.uniform(0.35, 0.6))
                 triangles = ConvexHull(vertices).simplices
             mesh = convex(vertices)
-            if max(face_fraction(mesh, normal) for normal in normals) >= 0.08:
+            if max(face_fraction(mesh, normal) for normal in normals) >= 0.15:
                 return mesh
 
 
