@@ -27,7 +27,7 @@ import yaml
 
 from shapes import InputError
 from shapes.atomic import atomic_path
-from shapes.kinds import NEGATIVES, OPEN_SET_CLASSES, OTHER, get_negative
+from shapes.kinds import DEFAULT_NEGATIVES, NEGATIVES, OPEN_SET_CLASSES, OTHER, get_negative
 from shapes.primitives import PrimitiveSpec
 from shapes.randomize import RandomizeSpec, randomize, scanner_for, streams
 from shapes.rendering import Sample, render_shape
@@ -73,7 +73,7 @@ class DatasetSpec:
     splits: dict = field(default_factory=lambda: {"train": 3000, "val": 800, "test": 300})
     proportions: dict = field(
         default_factory=lambda: {"cube": 8, "cylinder": 8, "cone": 4, "sphere": 6})
-    negatives: tuple[str, ...] = tuple(NEGATIVES)
+    negatives: tuple[str, ...] = DEFAULT_NEGATIVES
     views: tuple[int, int] = (1, 1)
     rim: RimSpec = field(default_factory=RimSpec)
     primitives: PrimitiveSpec = field(default_factory=PrimitiveSpec)

@@ -12,9 +12,10 @@ splits:
   train: 3000
   val: 800
   test: 300
-# The negative families an `other` shape is drawn from (used only where proportions.other > 0).
+# The negative families an `other` shape is drawn from (used only where proportions.other > 0):
+# all but glued, sliced and shell (shapes.kinds.DEFAULT_NEGATIVES says why).
 negatives: [torus, bowl, cup, l_bracket, t_bracket, wedge, pyramid, tetrahedron, blob, fragment,
-            box_cylinder, sphere_pair, tray, tube, star_prism, dumbbell, glued, sliced, shell]
+            box_cylinder, sphere_pair, tray, tube, star_prism, dumbbell]
 views: [1, 1]       # views merged per shape, drawn from this range (the thesis merges 4-7)
 rim:                # floor left around the base, as a real segmentation leaves it
   probability: 0.5

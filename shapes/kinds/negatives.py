@@ -379,6 +379,13 @@ class Shell(NegativeKind):
 
 FAMILIES = (Torus, Bowl, Cup, LBracket, TBracket, Wedge, Pyramid, Tetrahedron, Blob, Fragment,
             BoxCylinder, SpherePair, Tray, Tube, StarPrism, Dumbbell, Glued, Sliced, Shell)
+# What `other` is drawn from unless a recipe names its families: all but the three made of the
+# primitives themselves. Gates trained with them as well rejected fewer of the families held out
+# of them, and hardly more of these three (docs/open_set.md, session 25): many views of two
+# primitives glued, of one cut or hollowed, are views of a primitive. Left out of training, they
+# are the hardest held-out families the open-set benchmark measures every checkpoint on.
+DEFAULT_FAMILIES = tuple(family.name for family in FAMILIES
+                         if family not in (Glued, Sliced, Shell))
 
 
 def bracket_sizes(rng) -> tuple[float, float, float]:
