@@ -546,8 +546,8 @@ def rim_and_walls(walls, count: int) -> np.ndarray:
     edges = walls[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
     # An edge of the opening is walked one way only by the walls.
     walked = {tuple(edge) for edge in edges.tolist()}
-    edge = np.array([e for e in edges.tolist() if (e[1], e[0]) not in walked]).reshape(-1, 2)
-    start, end = edge[:, 0], edge[:, 1]
+    boundary = np.array([e for e in edges.tolist() if (e[1], e[0]) not in walked]).reshape(-1, 2)
+    start, end = boundary[:, 0], boundary[:, 1]
     rim = np.concatenate([np.stack([end, start, start + count], 1),
                           np.stack([end, start + count, end + count], 1)])
     return np.concatenate([walls, walls[:, ::-1] + count, rim])

@@ -149,6 +149,16 @@ def test_shapes_scan_like_primitives(family):
 
 
 @pytest.mark.parametrize("family", FAMILIES)
+def test_each_family_is_a_closed_surface(family):
+    """Every edge is walked once each way by the triangles: no hole in the surface, and its
+    triangles all turned the same way (overlapping parts are each closed)."""
+    for seed in SEEDS:
+        _, triangles = NEGATIVES[family].local_mesh(np.random.default_rng(seed), SPEC)
+        edges = triangles[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2).tolist()
+        assert sorted(map(tuple, edges)) == sorted((b, a) for a, b in edges), (family, seed)
+
+
+@pytest.mark.parametrize("family", FAMILIES)
 def test_each_family_has_its_trait(family):
     kind = NEGATIVES[family]
     assert kind.trait in TRAIT_TESTS, f"{family}: trait {kind.trait!r} has no test"
