@@ -28,7 +28,7 @@ from model.figures import confusion_figure
 from model.inference import predict, versions
 from model.metrics import score
 from shapes import CLASSES, InputError
-from shapes.atomic import replace_folder, write_json
+from shapes.atomic import held_alone, replace_folder, write_json
 from shapes.dataset import SPLITS, DatasetSpec, load_points, load_split, write_dataset
 from shapes.kinds import OPEN_SET_CLASSES
 from shapes.pointsets import split_point_sets
@@ -218,11 +218,17 @@ def train_and_evaluate(config: Mapping, workdir) -> dict:
         print(f"{workdir} finished earlier: its metrics.json is kept", flush=True)
         return json.loads(finished.read_text())
     run = prepare(config, Path(workdir))
+    with held_alone(run.workdir, "training"):
+        return _train(run, config, SummaryWriter(str(run.workdir / "tb")))
+
+
+def _train(run: Run, config: Mapping, writer) -> dict:
+    """The epochs of a prepared run, its best state scored on the test split, its metrics
+    written (and exported)."""
     train_cfg = config["train"]
     target = train_cfg.get("target_accuracy")
     print(f"seed {config['seed']}; {len(jax.local_devices())} device(s); "
           f"versions {versions()}", flush=True)
-    writer = SummaryWriter(str(run.workdir / "tb"))
     started = time.perf_counter() - (run.history[-1]["elapsed_s"] if run.history else 0.0)
     try:
         for epoch in range(len(run.history), int(train_cfg["epochs"])):

@@ -1,4 +1,5 @@
-"""Atomic file writes: a reader sees the old file or the complete new one, never a partial one.
+"""Atomic file writes: a reader sees the old file or the complete new one, never a partial one;
+and a folder held by one writer at a time (`held_alone`).
 
 JSON is written strictly (`write_json`): NaN and infinities become null, which every parser reads.
 """
@@ -11,6 +12,10 @@ import shutil
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
+
+from shapes.errors import InputError
+
+LOCK = ".lock"
 
 
 @contextlib.contextmanager
@@ -42,6 +47,23 @@ def replace_folder(staging: str | os.PathLike, target: str | os.PathLike) -> Non
         os.replace(target, previous)
     os.replace(staging, target)
     shutil.rmtree(previous, ignore_errors=True)
+
+
+@contextlib.contextmanager
+def held_alone(folder: str | os.PathLike, what: str) -> Iterator[None]:
+    """Hold `folder` for the block, or raise an InputError if another process holds it: two
+    writers in one folder would interleave their files. The lock (flock on `folder`/.lock) goes
+    with the process that holds it, however it ends."""
+    import fcntl
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    with open(folder / LOCK, "a") as handle:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise InputError(f"{folder} is in use by another {what} (one per folder)") from None
+        yield
 
 
 def write_json(path: str | os.PathLike, value) -> None:

@@ -160,6 +160,15 @@ def test_bad_runs_are_named_and_leave_the_run_folder_alone(tmp_path):
     assert sorted(p.name for p in (tmp_path / "run").rglob("*")) == before
 
 
+def test_a_second_training_into_a_held_run_folder_is_refused(tmp_path):
+    from shapes.atomic import held_alone
+
+    with (held_alone(tmp_path / "run", "training"),
+          pytest.raises(InputError, match=r"run is in use by another training")):
+        train_and_evaluate(smoke_config(tmp_path), tmp_path / "run")
+    assert sorted(p.name for p in (tmp_path / "run").iterdir()) == [".lock"]
+
+
 POINTNET = ("model=pointnet", "model.points=64", "model.shared=[16,32]", "model.head=[16]")
 
 

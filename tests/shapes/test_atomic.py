@@ -1,11 +1,12 @@
-"""shapes.atomic: a write either completes or leaves what was there."""
+"""shapes.atomic: a write either completes or leaves what was there; one writer per folder."""
 
 import json
 
 import numpy as np
 import pytest
 
-from shapes.atomic import atomic_path, replace_folder, write_json
+from shapes import InputError
+from shapes.atomic import atomic_path, held_alone, replace_folder, write_json
 
 
 def test_a_failed_write_leaves_the_old_file_and_no_temporary(tmp_path):
@@ -35,3 +36,12 @@ def test_a_folder_is_replaced_whole(tmp_path):
     (tmp_path / ".again").mkdir()
     replace_folder(tmp_path / ".again", tmp_path / "fresh")  # nothing there before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["fresh", "out"]
+
+
+def test_a_folder_is_held_by_one_writer_at_a_time(tmp_path):
+    with (held_alone(tmp_path / "run", "job"),
+          pytest.raises(InputError, match=r"run is in use by another job \(one per folder\)"),
+          held_alone(tmp_path / "run", "job")):
+        pass
+    with held_alone(tmp_path / "run", "job"):  # let go when the block ends
+        pass
