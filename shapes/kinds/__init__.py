@@ -16,7 +16,7 @@ from shapes.kinds.base import Kind, ShapeKind
 from shapes.kinds.cone import Cone
 from shapes.kinds.cube import Cube
 from shapes.kinds.cylinder import Cylinder
-from shapes.kinds.negatives import DEFAULT_FAMILIES, FAMILIES, OTHER, NegativeKind
+from shapes.kinds.negatives import DEFAULT_NEGATIVES, FAMILIES, OTHER, NegativeKind
 from shapes.kinds.sphere import Sphere
 
 KINDS: dict[str, Kind] = {kind.name: kind for kind in (Cube(), Cylinder(), Cone(), Sphere())}
@@ -24,8 +24,6 @@ CLASSES: tuple[str, ...] = tuple(KINDS)
 # The classes of a dataset with negatives: `other` comes after the four.
 OPEN_SET_CLASSES: tuple[str, ...] = (*CLASSES, OTHER)
 NEGATIVES: dict[str, NegativeKind] = {family.name: family() for family in FAMILIES}
-# The families a recipe's `other` is drawn from when it names none.
-DEFAULT_NEGATIVES: tuple[str, ...] = DEFAULT_FAMILIES
 # What an object of no known class is gripped as: its bounding box (the thesis' recovery).
 RECOVERY_KIND = "cube"
 

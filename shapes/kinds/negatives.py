@@ -332,15 +332,12 @@ class Sliced(NegativeKind):
     trait = "cut"
 
     def build(self, rng, spec):
-        from scipy.spatial import ConvexHull
-
         while True:
             vertices, triangles = primitive_solid(rng, spec, 1.0)
             normals = [oblique_direction(rng) for _ in range(int(rng.integers(1, 3)))]
             for normal in normals:
-                vertices = slice_off(vertices, triangles, normal, rng.uniform(0.35, 0.6))
-                triangles = ConvexHull(vertices).simplices
-            mesh = convex(vertices)
+                mesh = convex(slice_off(vertices, triangles, normal, rng.uniform(0.35, 0.6)))
+                vertices, triangles = np.asarray(mesh.vertices), np.asarray(mesh.triangles)
             if max(face_fraction(mesh, normal) for normal in normals) >= 0.15:
                 return mesh
 
@@ -379,13 +376,14 @@ class Shell(NegativeKind):
 
 FAMILIES = (Torus, Bowl, Cup, LBracket, TBracket, Wedge, Pyramid, Tetrahedron, Blob, Fragment,
             BoxCylinder, SpherePair, Tray, Tube, StarPrism, Dumbbell, Glued, Sliced, Shell)
-# What `other` is drawn from unless a recipe names its families: all but the three made of the
-# primitives themselves. Gates trained with them as well rejected fewer of the families held out
-# of them, and hardly more of these three (docs/open_set.md, session 25): many views of two
-# primitives glued, of one cut or hollowed, are views of a primitive. Left out of training, they
-# are the hardest held-out families the open-set benchmark measures every checkpoint on.
-DEFAULT_FAMILIES = tuple(family.name for family in FAMILIES
-                         if family not in (Glued, Sliced, Shell))
+# The families `other` is drawn from (by name) unless a recipe names its own: all but the three
+# made of the primitives themselves. Gates trained with them as well rejected fewer of the
+# families held out of them, and hardly more of these three (docs/open_set.md, session 25): many
+# views of two primitives glued, of one cut or hollowed, are views of a primitive. Left out of
+# training, they are the hardest held-out families the open-set benchmark measures every
+# checkpoint on.
+DEFAULT_NEGATIVES = tuple(family.name for family in FAMILIES
+                          if family not in (Glued, Sliced, Shell))
 
 
 def bracket_sizes(rng) -> tuple[float, float, float]:
