@@ -8,8 +8,8 @@ import numpy as np
 
 from pipeline.grasp_checks import ScanCheckSpec, ScanView, gripper_reach, is_clear
 from pipeline.grasping import Grasp, Gripper, approach_direction, best_grasp, ranked_grasps
-from pipeline.reconstruction import fit_primitive
 from pipeline.segmentation import estimate_normals
+from shapes.fitting import fit_primitive
 from shapes.kinds import RECOVERY_KIND
 from shapes.primitives import Primitive, triangle_areas
 

@@ -1,7 +1,7 @@
 """The geometric baseline: a classifier that learns nothing, for `checkpoint=geometric`.
 
 Each of the four primitives is fitted to an object's points by the reconstruction's least squares
-(`pipeline.reconstruction.fit_primitive`), and the kind is chosen by its cost: the log of the fit's
+(`shapes.fitting.fit_primitive`), and the kind is chosen by its cost: the log of the fit's
 RMS residual plus a penalty per free parameter of the kind (pose and sizes: a box has 9, a cylinder
 or a cone 7, a sphere 4), so a shape that fits only a little better for having more freedom does
 not win (a BIC-like choice). The probabilities are a softmax of minus the costs over a scale; both
@@ -20,9 +20,9 @@ import numpy as np
 
 from model.inference import BESIDE, Assessment
 from pipeline import checks
-from pipeline.reconstruction import fit_primitive
 from shapes import CLASSES, InputError
 from shapes.dataset import DatasetSpec
+from shapes.fitting import fit_primitive, subsample
 from shapes.pointsets import voxel_centres
 from shapes.voxelize import VoxelSpec
 
@@ -53,21 +53,13 @@ class FitSpec:
 def costs(points: np.ndarray, spec: FitSpec = FitSpec(), penalty: float = PENALTY) -> np.ndarray:
     """Per class (CLASSES order): log of the fit's RMS residual plus `penalty` per free
     parameter."""
-    points = subsample(points, spec)
+    points = subsample(points, spec.points, spec.seed)
     # A residual of exactly 0 (points all on one plane, say) must not give an infinite log.
     floor = 1e-6 * max(float(np.ptp(points, axis=0).max()), 1e-12)
     residuals = np.array([fit_primitive(kind, points, max_nfev=spec.max_nfev).residual
                           for kind in CLASSES])
     return np.log(np.maximum(residuals, floor)) + penalty * np.array(
         [FREE_PARAMETERS[kind] for kind in CLASSES])
-
-
-def subsample(points: np.ndarray, spec: FitSpec) -> np.ndarray:
-    """At most spec.points of `points`, drawn the same way for the same cloud."""
-    points = np.asarray(points, float)
-    if len(points) <= spec.points:
-        return points
-    return points[np.random.default_rng(spec.seed).choice(len(points), spec.points, replace=False)]
 
 
 def record(spec: FitSpec) -> dict:

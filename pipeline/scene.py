@@ -26,10 +26,10 @@ from pipeline.grasp_checks import (
 )
 from pipeline.grasping import Gripper, ranked_grasps
 from pipeline.io import Cloud, voxel_downsample, write_ply
-from pipeline.reconstruction import fit_primitive
 from pipeline.segmentation import SceneSegments, SceneSpec, segment_scene
 from pipeline.viewer import palette, write_preview, write_scene_html
 from shapes.atomic import atomic_path, write_json
+from shapes.fitting import fit_primitive
 from shapes.kinds import RECOVERY_KIND
 from shapes.settings import build
 

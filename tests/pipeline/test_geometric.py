@@ -11,9 +11,9 @@ from model.inference import Classifier, calibrate, recipe_split, soften
 from pipeline import geometric
 from pipeline.classify import load_classifier
 from pipeline.geometric import FitSpec, GeometricClassifier, costs
-from pipeline.reconstruction import Fit
 from shapes import CLASSES, InputError
 from shapes.dataset import DatasetSpec
+from shapes.fitting import Fit
 from shapes.primitives import Primitive
 from shapes.rendering import render_shape
 from shapes.voxelize import voxelize

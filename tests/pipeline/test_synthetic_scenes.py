@@ -9,8 +9,8 @@ from model.inference import Classifier
 from pipeline.classify import classify_object
 from pipeline.grasping import Gripper, best_grasp
 from pipeline.io import Cloud, voxel_downsample
-from pipeline.reconstruction import fit_primitive
 from pipeline.segmentation import segment_scene
+from shapes.fitting import fit_primitive
 from shapes.scenes import APART, make_scene
 from tests.helpers import pipeline_spec
 

@@ -1,9 +1,9 @@
 import numpy as np
 import pytest
 
-from pipeline.reconstruction import MAX_GROWTH, fit_primitive
 from shapes import CLASSES
 from shapes.dataset import DatasetSpec, RimSpec, render_shape
+from shapes.fitting import MAX_GROWTH, fit_primitive
 from shapes.kinds import get_kind
 from shapes.kinds.base import inertia_frame
 from shapes.primitives import Primitive
@@ -94,3 +94,4 @@ def test_a_cone_fitted_to_a_can_s_side_keeps_its_apex_near_the_points():
     assert np.sqrt(np.mean(cone.surface_distance(side) ** 2)) < 0.002
     assert fit_primitive("cylinder", side).primitive.dims == pytest.approx([0.08, 0.08, 0.1],
                                                                            abs=1e-3)
+

@@ -1,4 +1,5 @@
-"""Primitives fitted to the points of a classified part.
+"""Primitives fitted to points: the pipeline's reconstruction of a classified part and the
+geometric baseline's four fits (pipeline.geometric).
 
 The first guess comes from the moment-of-inertia frame (`shapes.kinds.base.inertia_frame`, after
 PCL's MomentOfInertiaEstimation), one or more per kind; least squares on the distance to the ideal
@@ -69,3 +70,12 @@ def _refine(primitive: Primitive, points: np.ndarray, max_nfev: int) -> Primitiv
                            bounds=(-np.inf, upper), loss="soft_l1", f_scale=0.01,
                            max_nfev=max_nfev)
     return unpack(result.x)
+
+
+def subsample(points: np.ndarray, count: int, seed: int = 0) -> np.ndarray:
+    """At most `count` of `points`, drawn the same way for the same cloud."""
+    points = np.asarray(points, float)
+    if len(points) <= count:
+        return points
+    return points[np.random.default_rng(seed).choice(len(points), count, replace=False)]
+
