@@ -8,7 +8,14 @@ import numpy as np
 from evaluation.harness import SceneCache
 from evaluation.labels import OTHER, read_manifest
 from model.inference import Classifier
-from model.openset import OTHER_INDEX, SCORES, auroc, fit_for_checkpoint, rejection_at
+from model.openset import (
+    FIT_SCORES,
+    OTHER_INDEX,
+    SCORES,
+    auroc,
+    fit_for_checkpoint,
+    rejection_at,
+)
 from pipeline.scene import PipelineSpec
 from shapes.dataset import DatasetSpec, generate
 from shapes.kinds import NEGATIVES, get_negative
@@ -40,17 +47,24 @@ def measure(classifier: Classifier, checkpoint, scores, target: float, size: int
     families = list(NEGATIVES) if families is None else [get_negative(f).name for f in families]
     recipe = classifier.record["dataset"]
     test = generate(DatasetSpec.from_config(recipe | {"splits": {"test": size}}))["test"]
-    known = test.voxels[test.labels < OTHER_INDEX]
-    negatives = {family: negative_grids(recipe, family, per_family, seed) for family in families}
     held_out = set(families) - trained_families(classifier.record)
+    residuals = any(name in FIT_SCORES for name in scores)  # fitted once for every score
+
+    def activations(grids):
+        return classifier.activations(grids, residuals=residuals)
+
+    known = activations(test.voxels[test.labels < OTHER_INDEX])
+    negatives = {family: activations(negative_grids(recipe, family, per_family, seed))
+                 for family in families}
+    real = None if real_grids is None or not len(real_grids) else activations(real_grids)
     results = {}
     for name in scores:
         rejector = fit_for_checkpoint(checkpoint, name, target, size, classifier.symmetric)
-        in_scores = rejector.scores(*classifier.activations(known))
+        in_scores = rejector.scores(*known)
         row = {"threshold": rejector.threshold,
                "false_rejection": float(np.mean(~rejector.passes(in_scores))), "families": {}}
         for family, grids in negatives.items():
-            out_scores = rejector.scores(*classifier.activations(grids))
+            out_scores = rejector.scores(*grids)
             row["families"][family] = {
                 "held_out": family in held_out, "auroc": auroc(in_scores, out_scores),
                 "rejected": float(np.mean(~rejector.passes(out_scores))),
@@ -59,8 +73,8 @@ def measure(classifier: Classifier, checkpoint, scores, target: float, size: int
         for key, figure in (("heldout_auroc", "auroc"), ("heldout_rejection", "rejected"),
                             ("heldout_rejection_at_target", "rejected_at_target")):
             row[key] = float(np.mean([f[figure] for f in out])) if out else None
-        if real_grids is not None and len(real_grids):
-            real_scores = rejector.scores(*classifier.activations(real_grids))
+        if real is not None:
+            real_scores = rejector.scores(*real)
             row["real_other"] = {"n": len(real_grids), "auroc": auroc(in_scores, real_scores),
                                  "rejected": float(np.mean(~rejector.passes(real_scores))),
                                  "rejected_at_target": rejection_at(in_scores, real_scores,

@@ -11,10 +11,10 @@ December 2026 that took the real objects of ../shared/real from 0.939 to 0.956 a
 calibration error from 0.061 to 0.044, for eight times the inference. A checkpoint that is an
 ensemble (model.ensemble) is read as one classifier: its members' probabilities averaged, their
 features side by side; its gate (model.checkpoint.gate_folder), where it has one, is read beside
-them for the open-set score `not_other` only. Its probabilities are softened by a temperature:
-the one stored beside the checkpoint where there is one (model.checkpoint.CALIBRATION_FILE, as
-model.ensemble stores for an ensemble), 1 otherwise; `calibrate` fits it on the recipe's
-validation split. Nothing here depends on training code.
+them for the open-set scores `not_other` and `not_other_fit` only. Its probabilities are softened
+by a temperature: the one stored beside the checkpoint where there is one
+(model.checkpoint.CALIBRATION_FILE, as model.ensemble stores for an ensemble), 1 otherwise;
+`calibrate` fits it on the recipe's validation split. Nothing here depends on training code.
 """
 
 from pathlib import Path
@@ -27,10 +27,11 @@ from scipy.special import softmax
 
 from model import symmetry
 from model.metrics import calibration, fit_temperature, log_probabilities
-from model.openset import OTHER_INDEX, REJECTOR_FILE, Rejector
-from shapes import InputError
+from model.openset import FIT_SCORES, GATE_SCORES, OTHER_INDEX, REJECTOR_FILE, Rejector
+from shapes import CLASSES, InputError
 from shapes.dataset import DATA_PACKAGES
 from shapes.dataset import versions as package_versions
+from shapes.fitting import grid_residual
 from shapes.kinds import OPEN_SET_CLASSES
 from shapes.pointsets import grid_point_set, point_set
 from shapes.voxelize import VoxelSpec, voxelize
@@ -82,13 +83,15 @@ def predict(model, voxels: np.ndarray, batch_size: int, sharding=None) -> np.nda
 class Activations(NamedTuple):
     """Per grid: logits (N x classes; an ensemble's: the logarithm of its mean probabilities),
     penultimate features (N x features; an ensemble's: its members' side by side), each
-    member's own logits (members x N x classes; one net's: its logits) and its gate's logits
-    (N x classes and `other`; None without a gate)."""
+    member's own logits (members x N x classes; one net's: its logits), its gate's logits
+    (N x classes and `other`; None without a gate) and the fit residual of its predicted class
+    (N; shapes.fitting.grid_residual; None unless asked for)."""
 
     logits: np.ndarray
     features: np.ndarray
     members: np.ndarray
     gate: np.ndarray | None = None
+    residuals: np.ndarray | None = None
 
 
 class Assessment(NamedTuple):
@@ -159,9 +162,12 @@ class Classifier:
         logits / T: 1 leaves them as trained, > 1 makes them less confident)."""
         return soften(self._activations(self._inputs(voxels), gate=False)[0], self.temperature)
 
-    def activations(self, voxels: np.ndarray) -> Activations:
-        """Logits, penultimate features, the members' logits and the gate's of occupancy grids."""
-        return Activations(*self._activations(self._inputs(voxels))[1:])
+    def activations(self, voxels: np.ndarray, residuals: bool = False) -> Activations:
+        """Logits, penultimate features, the members' logits and the gate's of occupancy grids,
+        and where `residuals` asks (the fit scores of model.openset), each grid's fit residual."""
+        logits, *rest = self._activations(self._inputs(voxels))[1:]
+        return Activations(logits, *rest,
+                           predicted_residuals(voxels, logits) if residuals else None)
 
     def assess(self, voxels: np.ndarray) -> Assessment:
         """Probabilities of occupancy grids (as `grids`) and the rejector's decision on each."""
@@ -202,11 +208,13 @@ class Classifier:
                      for a in (logits, features))
 
     def _assess(self, inputs: np.ndarray) -> Assessment:
-        needs_gate = self.rejector is not None and self.rejector.score == "not_other"
+        needs_gate = self.rejector is not None and self.rejector.score in GATE_SCORES
         probabilities, *activations = self._activations(inputs, gate=needs_gate)
         softened = soften(probabilities, self.temperature)
         if self.rejector is None:
             return Assessment(softened, np.ones(len(inputs), bool), np.full(len(inputs), np.nan))
+        if self.rejector.needs_residuals:  # the fit scores read grids: a point model refuses them
+            activations.append(predicted_residuals(inputs, activations[0]))
         scores = self.rejector.scores(*activations)
         return Assessment(softened, self.rejector.passes(scores), scores)
 
@@ -239,10 +247,21 @@ class Classifier:
         if score == "mutual_information" and len(self.models) == 1:
             return ("the mutual_information score measures how an ensemble's members disagree; "
                     "one net has no members")
-        if (score == "not_other" and self.gate is None
+        if (score in GATE_SCORES and self.gate is None
                 and len(self.record["classes"]) != OTHER_INDEX + 1):
-            return "the not_other score needs a model with an `other` class, or a gate"
+            return f"the {score} score needs a model with an `other` class, or a gate"
+        if score in FIT_SCORES and self.points is not None:
+            return (f"the {score} score fits primitives to occupancy grids; this model reads "
+                    f"point sets")
         return None
+
+
+def predicted_residuals(voxels: np.ndarray, logits: np.ndarray) -> np.ndarray:
+    """Each grid's fit residual (shapes.fitting.grid_residual) for the class its logits predict
+    among the four."""
+    predicted = np.asarray(logits)[:, :len(CLASSES)].argmax(axis=1)
+    return np.array([grid_residual(grid, CLASSES[c]) for grid, c in zip(voxels, predicted,
+                                                                       strict=True)])
 
 
 def recipe_split(record: dict, split: str, size: int):

@@ -12,18 +12,29 @@ Every score is higher for a more in-distribution grid:
 - `mutual_information`: minus the mutual information between an ensemble's prediction and its
   member, the entropy of the members' mean probabilities less the mean of their entropies: how
   much the members disagree (Lakshminarayanan et al. 2017, Depeweg et al. 2018).
+- `fit`: how well the primitive of the predicted class fits the grid (shapes.fitting's
+  `grid_residual`), read as a conformal p-value among the reference shapes predicted that class:
+  (1 + how many of them fit no better) / (1 + how many there are), its logarithm the score. It
+  asks nothing of training data, so it holds for shapes of any family: a composite, a blob, two
+  spheres fit no single primitive;
+- `not_other_fit`: the gate's `not_other` and `fit` together, the sum of the logarithms of their
+  conformal p-values (Fisher's combination): low where the gate doubts the grid or its class's
+  primitive does not fit it.
 
 Scores read the raw logits (temperature 1), so a rejector does not change when a classifier's
 temperature is calibrated. A `Rejector` accepts a grid whose score reaches its threshold: the
-quantile of in-distribution scores that rejects the target fraction of them. Saved as
+quantile of in-distribution scores that rejects the target fraction of them; the p-values are
+read against `References`, in-distribution scores of shapes apart from those the threshold is
+fitted on (as the Gaussians are). Saved as
 `rejector.json` beside a checkpoint, `model.inference.Classifier` loads it;
 
     python -m model.openset checkpoint=RUN score=mahalanobis target=0.05 [size=400]
         [symmetric=true] [out=DIR]
 
-fits one on the checkpoint's recipe: the Gaussians on its training split, the threshold on its
-validation split (`size` shapes each), on the logits and features of the classifier read as
-`symmetric` says (the rejector records it; a classifier read the other way refuses it).
+fits one on the checkpoint's recipe: the Gaussians or references on its training split, the
+threshold on its validation split (`size` shapes each), on the logits and features of the
+classifier read as `symmetric` says (the rejector records it; a classifier read the other way
+refuses it).
 """
 
 import json
@@ -132,8 +143,69 @@ def _entropy(probabilities: np.ndarray) -> np.ndarray:
     return -(probabilities * log_probabilities(probabilities)).sum(axis=-1)
 
 
+@dataclass(frozen=True)
+class References:
+    """In-distribution scores that p-values are read against: per class, the sorted fit
+    residuals of the shapes predicted that class; and the sorted `not_other` scores (None where
+    the score does not combine them)."""
+
+    residuals: tuple[np.ndarray, ...]
+    not_other: np.ndarray | None = None
+
+    @classmethod
+    def fit(cls, logits, residuals, not_other_scores=None) -> "References":
+        """From in-distribution shapes' logits (the prediction), fit residuals and, for
+        `not_other_fit`, their not_other scores. Every class needs a shape predicted it."""
+        predicted, residuals = _predicted(logits), _scores(residuals, "fit residuals")
+        if residuals.shape != predicted.shape:
+            raise InputError(f"one fit residual per grid: {len(residuals)} for {len(predicted)}")
+        missing = [c for c in range(OTHER_INDEX) if not np.any(predicted == c)]
+        if missing:
+            raise InputError(f"no reference shape was predicted class {missing[0]}: fit "
+                             f"references need shapes of every class (a larger size)")
+        return cls(tuple(np.sort(residuals[predicted == c]) for c in range(OTHER_INDEX)),
+                   None if not_other_scores is None else np.sort(
+                       _scores(not_other_scores, "not_other scores")))
+
+    def fit_p_values(self, logits, residuals) -> np.ndarray:
+        """Per grid: the fraction of its predicted class's references (itself counted in) whose
+        residual is at least its own."""
+        predicted, residuals = _predicted(logits), _scores(residuals, "fit residuals")
+        worse = np.array([len(self.residuals[c]) - np.searchsorted(self.residuals[c], r)
+                          for c, r in zip(predicted, residuals, strict=True)])
+        sizes = np.array([len(self.residuals[c]) for c in predicted])
+        return (1 + worse) / (1 + sizes)
+
+    def not_other_p_values(self, scores) -> np.ndarray:
+        """Per grid: the fraction of the references (itself counted in) whose not_other score is
+        at most its own."""
+        if self.not_other is None:
+            raise InputError("these references hold no not_other scores")
+        lower = np.searchsorted(self.not_other, _scores(scores, "not_other scores"), "right")
+        return (1 + lower) / (1 + len(self.not_other))
+
+    def to_record(self) -> dict:
+        record = {"residuals": [r.tolist() for r in self.residuals]}
+        if self.not_other is not None:
+            record["not_other"] = self.not_other.tolist()
+        return record
+
+    @classmethod
+    def from_record(cls, record: dict) -> "References":
+        not_other = record.get("not_other")
+        return cls(tuple(np.array(r, float) for r in record["residuals"]),
+                   None if not_other is None else np.array(not_other, float))
+
+
+def _predicted(logits) -> np.ndarray:
+    """The class each row of logits predicts among the four (an `other` output ignored)."""
+    return _logits(logits)[:, :OTHER_INDEX].argmax(axis=1)
+
+
 LOGIT_SCORES = {"max_softmax": max_softmax, "energy": energy, "not_other": not_other}
-SCORES = (*LOGIT_SCORES, "mahalanobis", "mutual_information")
+FIT_SCORES = ("fit", "not_other_fit")  # read fit residuals of the grids (Activations.residuals)
+GATE_SCORES = ("not_other", "not_other_fit")  # read an ensemble's gate where it has one
+SCORES = (*LOGIT_SCORES, "mahalanobis", "mutual_information", *FIT_SCORES)
 
 
 def check_score(name: str) -> str:
@@ -143,10 +215,19 @@ def check_score(name: str) -> str:
 
 
 def score_of(name: str, logits, features, gaussians: Gaussians | None = None,
-             members=None, gate=None) -> np.ndarray:
-    """The score `name` of each grid from its logits, penultimate features, members' logits and
-    gate's logits (model.inference.Activations)."""
-    if check_score(name) == "mahalanobis":
+             members=None, gate=None, residuals=None,
+             references: References | None = None) -> np.ndarray:
+    """The score `name` of each grid from its logits, penultimate features, members' logits,
+    gate's logits and fit residuals (model.inference.Activations)."""
+    if check_score(name) in FIT_SCORES:
+        if references is None or residuals is None:
+            raise InputError(f"the {name} score needs the grids' fit residuals and references")
+        score = np.log(references.fit_p_values(logits, residuals))
+        if name == "not_other_fit":
+            score += np.log(references.not_other_p_values(
+                score_of("not_other", logits, features, gate=gate)))
+        return score
+    if name == "mahalanobis":
         if gaussians is None:
             raise InputError("the mahalanobis score needs Gaussians fitted on features")
         return mahalanobis(features, gaussians)
@@ -201,40 +282,55 @@ def rejection_at(in_scores, out_scores, false_rejection: float = 0.05) -> float:
 @dataclass(frozen=True)
 class Rejector:
     """Accepts a grid whose `score` (one of SCORES) is at least `threshold`; `mahalanobis` scores
-    with its `gaussians`. `symmetric`: whether it was fitted on logits and features averaged over
-    model.symmetry's symmetries (a classifier must read them the same way)."""
+    with its `gaussians`, the fit scores with their `references`. `symmetric`: whether it was
+    fitted on logits and features averaged over model.symmetry's symmetries (a classifier must
+    read them the same way)."""
 
     score: str
     threshold: float
     target_false_rejection: float
     gaussians: Gaussians | None = None
     symmetric: bool = False
+    references: References | None = None
 
     def __post_init__(self):
         if (check_score(self.score) == "mahalanobis") != (self.gaussians is not None):
             raise InputError("a rejector has Gaussians if and only if its score is mahalanobis")
+        if self.needs_residuals != (self.references is not None):
+            raise InputError(f"a rejector has references if and only if its score is one of "
+                             f"{', '.join(FIT_SCORES)}")
+        if self.score == "not_other_fit" and self.references.not_other is None:
+            raise InputError("a not_other_fit rejector's references need not_other scores")
         _fraction("target_false_rejection", self.target_false_rejection)
+
+    @property
+    def needs_residuals(self) -> bool:
+        """Whether the score reads the grids' fit residuals (Activations.residuals)."""
+        return self.score in FIT_SCORES
 
     @classmethod
     def fit(cls, score: str, in_scores, target_false_rejection: float = 0.05,
-            gaussians: Gaussians | None = None, symmetric: bool = False) -> "Rejector":
+            gaussians: Gaussians | None = None, symmetric: bool = False,
+            references: References | None = None) -> "Rejector":
         """The rejector of `score` that rejects the fraction `target_false_rejection` of these
-        in-distribution scores (held out from what the Gaussians were fitted on)."""
+        in-distribution scores (held out from what the Gaussians or references were fitted
+        on)."""
         return cls(score, threshold_at(in_scores, target_false_rejection),
-                   target_false_rejection, gaussians, symmetric)
+                   target_false_rejection, gaussians, symmetric, references)
 
-    def scores(self, logits, features, members=None, gate=None) -> np.ndarray:
-        """The score of each grid from its logits, its penultimate features, its members' logits
-        and its gate's (model.inference.Activations)."""
-        return score_of(self.score, logits, features, self.gaussians, members, gate)
+    def scores(self, logits, features, members=None, gate=None, residuals=None) -> np.ndarray:
+        """The score of each grid from its logits, its penultimate features, its members' logits,
+        its gate's and its fit residual (model.inference.Activations)."""
+        return score_of(self.score, logits, features, self.gaussians, members, gate, residuals,
+                        self.references)
 
     def passes(self, scores) -> np.ndarray:
         """Whether each score reaches the threshold."""
         return np.asarray(scores) >= self.threshold
 
-    def accepts(self, logits, features, members=None, gate=None) -> np.ndarray:
+    def accepts(self, logits, features, members=None, gate=None, residuals=None) -> np.ndarray:
         """Whether each grid is accepted as one of the model's classes."""
-        return self.passes(self.scores(logits, features, members, gate))
+        return self.passes(self.scores(logits, features, members, gate, residuals))
 
     def to_record(self) -> dict:
         record = {"score": self.score, "threshold": self.threshold,
@@ -243,18 +339,21 @@ class Rejector:
         if self.gaussians is not None:
             record["gaussians"] = {"means": self.gaussians.means.tolist(),
                                    "precision": self.gaussians.precision.tolist()}
+        if self.references is not None:
+            record["references"] = self.references.to_record()
         return record
 
     @classmethod
     def from_record(cls, record: dict) -> "Rejector":
         try:
-            gaussians = record.get("gaussians")
+            gaussians, references = record.get("gaussians"), record.get("references")
             return cls(record["score"], float(record["threshold"]),
                        float(record["target_false_rejection"]),
                        None if gaussians is None else Gaussians(np.array(gaussians["means"], float),
                                                                 np.array(gaussians["precision"],
                                                                          float)),
-                       bool(record.get("symmetric", False)))
+                       bool(record.get("symmetric", False)),
+                       None if references is None else References.from_record(references))
         except (KeyError, TypeError, ValueError, AttributeError) as error:
             raise InputError(f"not a rejector record: {type(error).__name__} {error}") from None
 
@@ -283,8 +382,8 @@ def fit_for_checkpoint(checkpoint, score: str, target: float = 0.05, size: int =
                        symmetric: bool = True) -> Rejector:
     """A rejector for a checkpoint read `symmetric` or not (model.inference.Classifier), fitted on
     `size` shapes of its recipe: the threshold on the validation split, the Gaussians
-    (mahalanobis) on the training split, so that the threshold is set on features they were not
-    fitted on. Shapes of the negative class are left out."""
+    (mahalanobis) or references (the fit scores) on the training split, so that the threshold is
+    set on shapes they were not fitted on. Shapes of the negative class are left out."""
     from model.inference import Classifier
     from shapes.dataset import DatasetSpec, generate
 
@@ -292,22 +391,30 @@ def fit_for_checkpoint(checkpoint, score: str, target: float = 0.05, size: int =
     _fraction("target", target)
     classifier = Classifier(checkpoint, rejector=None, symmetric=symmetric)
     classifier.check_score(score)
-    splits = {"val": size} | ({"train": size} if score == "mahalanobis" else {})
+    fit_scores = score in FIT_SCORES
+    splits = {"val": size} | ({"train": size} if score == "mahalanobis" or fit_scores else {})
     data = generate(DatasetSpec.from_config(classifier.record["dataset"] | {"splits": splits}))
 
     def known(split):
         """Activations and labels of a split's shapes of the four classes."""
         keep = data[split].labels < OTHER_INDEX
-        return classifier.activations(data[split].voxels[keep]), data[split].labels[keep]
+        return (classifier.activations(data[split].voxels[keep], residuals=fit_scores),
+                data[split].labels[keep])
 
-    gaussians = None
+    gaussians = references = None
     if score == "mahalanobis":
         activations, labels = known("train")
         gaussians = Gaussians.fit(activations.features, labels)
-    activations, _ = known("val")
-    logits, features, members, gate = activations
-    return Rejector.fit(score, score_of(score, logits, features, gaussians, members, gate),
-                        target, gaussians, classifier.symmetric)
+    if fit_scores:
+        activations, _ = known("train")
+        references = References.fit(
+            activations.logits, activations.residuals,
+            score_of("not_other", activations.logits, activations.features, gate=activations.gate)
+            if score == "not_other_fit" else None)
+    logits, features, members, gate, residuals = known("val")[0]
+    return Rejector.fit(score, score_of(score, logits, features, gaussians, members, gate,
+                                        residuals, references),
+                        target, gaussians, classifier.symmetric, references)
 
 
 def main(argv=None) -> None:

@@ -22,7 +22,7 @@ from model.inference import BESIDE, Assessment
 from pipeline import checks
 from shapes import CLASSES, InputError
 from shapes.dataset import DatasetSpec
-from shapes.fitting import fit_primitive, subsample
+from shapes.fitting import GRID_MAX_NFEV, GRID_POINTS, fit_primitive, subsample
 from shapes.pointsets import voxel_centres
 from shapes.voxelize import VoxelSpec
 
@@ -41,8 +41,8 @@ class FitSpec:
     """How much work a fit does: at most `points` points (drawn with `seed`), at most `max_nfev`
     least-squares evaluations per first guess."""
 
-    points: int = 200
-    max_nfev: int = 25
+    points: int = GRID_POINTS
+    max_nfev: int = GRID_MAX_NFEV
     seed: int = 0
 
     def __post_init__(self):

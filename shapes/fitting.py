@@ -1,5 +1,6 @@
-"""Primitives fitted to points: the pipeline's reconstruction of a classified part and the
-geometric baseline's four fits (pipeline.geometric).
+"""Primitives fitted to points: the pipeline's reconstruction of a classified part, the
+geometric baseline's four fits (pipeline.geometric) and an open-set rejector's check that a grid
+is the shape it is called (`grid_residual`, model.openset's `fit` score).
 
 The first guess comes from the moment-of-inertia frame (`shapes.kinds.base.inertia_frame`, after
 PCL's MomentOfInertiaEstimation), one or more per kind; least squares on the distance to the ideal
@@ -14,10 +15,13 @@ import numpy as np
 
 from shapes.kinds import get_kind
 from shapes.kinds.base import inertia_frame
+from shapes.pointsets import voxel_centres
 from shapes.primitives import Primitive
 from shapes.voxelize import check_points
 
 MAX_GROWTH = 5.0  # a refined size over the first guess's largest extent, at most
+# A grid's fit: enough of its voxels, few enough evaluations, that one costs about 0.1 s.
+GRID_POINTS, GRID_MAX_NFEV = 200, 25
 
 
 @dataclass(frozen=True)
@@ -79,3 +83,9 @@ def subsample(points: np.ndarray, count: int, seed: int = 0) -> np.ndarray:
         return points
     return points[np.random.default_rng(seed).choice(len(points), count, replace=False)]
 
+
+def grid_residual(grid: np.ndarray, kind: str) -> float:
+    """The RMS distance, in voxels, of a grid's occupied-voxel centres (GRID_POINTS of them at
+    most) to the best primitive of class `kind` fitted through them."""
+    points = subsample(voxel_centres(grid), GRID_POINTS)
+    return fit_primitive(kind, points, max_nfev=GRID_MAX_NFEV).residual

@@ -76,7 +76,7 @@ def test_an_ensemble_averages_its_members_probabilities_and_sets_their_features_
         both = Classifier(tmp_path / "both", temperature=1.0, rejector=None, symmetric=symmetric)
         mean = (one.grids(grids) + two.grids(grids)) / 2
         assert np.allclose(both.grids(grids), mean, atol=1e-6)
-        logits, features, member_logits, _ = both.activations(grids)
+        logits, features, member_logits, *_ = both.activations(grids)
         assert np.array_equal(member_logits, np.stack([one.activations(grids).logits,
                                                        two.activations(grids).logits]))
         assert np.allclose(softmax(logits, axis=1), mean, atol=1e-6)

@@ -8,10 +8,11 @@ import numpy as np
 import pytest
 
 from model import checkpoint as ckpt
-from model.inference import Classifier
+from model.inference import Classifier, recipe_split
 from model.openset import (
     REJECTOR_FILE,
     Gaussians,
+    References,
     Rejector,
     auroc,
     energy,
@@ -126,6 +127,52 @@ def test_bad_score_names_and_targets_are_one_line_errors():
         Rejector("mahalanobis", 0.0, 0.05)
 
 
+def test_fit_p_values_rank_a_residual_among_its_predicted_class_s_references():
+    # Three references predicted cube, one cylinder, one cone, one sphere; an `other` output is
+    # not a class a grid is predicted.
+    logits = np.c_[np.eye(4)[[0, 0, 0, 1, 2, 3]], np.full(6, 9.0)]
+    references = References.fit(logits, [0.6, 0.2, 0.4, 1.0, 1.0, 1.0], [0.8, 0.2, 0.5, 1, 1, 1])
+    assert references.residuals[0].tolist() == [0.2, 0.4, 0.6]
+    probe = np.eye(4)[[0, 0, 0, 1]]
+    # (1 + references fitting no better) / (1 + references): a grid that fits worse than all
+    # three cube references gets the least, 1/4; one on a par with the cylinder's, all of it.
+    p = references.fit_p_values(probe, [0.1, 0.5, 0.9, 1.0])
+    assert p.tolist() == [1.0, 0.5, 0.25, 1.0]
+    # not_other scores: (1 + references scoring at most as much) / (1 + references).
+    assert references.not_other_p_values([0.1, 0.5, 1.0]).tolist() == [1 / 7, 3 / 7, 1.0]
+    gate = np.c_[np.zeros((4, 4)), np.log([4 / 9, 4 / 9, 36, 36])]  # not_other .9 .9 .1 .1
+    combined = score_of("not_other_fit", probe, None, gate=gate, residuals=[0.1, 0.5, 0.9, 1.0],
+                        references=references)
+    assert np.allclose(combined, np.log(p) + np.log([4 / 7, 4 / 7, 1 / 7, 1 / 7]))
+    assert np.allclose(score_of("fit", probe, None, residuals=[0.1, 0.5, 0.9, 1.0],
+                                references=references), np.log(p))
+
+
+def test_fit_references_and_rejectors_are_checked():
+    with pytest.raises(InputError, match="no reference shape was predicted class 2") as error:
+        References.fit(np.eye(4)[[0, 1, 3]], [0.1, 0.2, 0.3])
+    _one_line(error)
+    with pytest.raises(InputError, match="one fit residual per grid"):
+        References.fit(np.eye(4), [0.1, 0.2])
+    with pytest.raises(InputError, match="needs the grids' fit residuals and references"):
+        score_of("fit", np.eye(4), None)
+    references = References.fit(np.eye(4), [0.1, 0.2, 0.3, 0.4])
+    with pytest.raises(InputError, match="references if and only if its score is one of fit"):
+        Rejector("fit", -1.0, 0.05)
+    with pytest.raises(InputError, match="references if and only if"):
+        Rejector("max_softmax", 0.5, 0.05, references=references)
+    with pytest.raises(InputError, match="not_other_fit rejector's references need not_other"):
+        Rejector("not_other_fit", -1.0, 0.05, references=references)
+    with pytest.raises(InputError, match="hold no not_other scores"):
+        references.not_other_p_values([0.5])
+    rejector = Rejector.fit("fit", np.log([0.6, 0.8, 1.0]), 0.3, references=references)
+    again = Rejector.from_record(json.loads(json.dumps(rejector.to_record())))
+    assert again.needs_residuals and again.threshold == rejector.threshold
+    assert [r.tolist() for r in again.references.residuals] == [[0.1], [0.2], [0.3], [0.4]]
+    probe = np.eye(4)[[0, 3]]  # a cube fitting better than its one reference (p 1), a sphere
+    assert again.accepts(probe, None, residuals=[0.05, 0.9]).tolist() == [True, False]  # worse
+
+
 @pytest.fixture(scope="module")
 def checkpoint_copy(tmp_path_factory):
     """The shipped checkpoint, copied: rejectors are written beside the copy."""
@@ -158,3 +205,23 @@ def test_a_rejector_fitted_for_a_checkpoint_is_loaded_beside_it(checkpoint_copy,
     failed = run_module("model.openset", f"checkpoint={checkpoint_copy}", "score=entropy",
                         cwd=tmp_path)
     assert failed.returncode == 1 and failed.stderr.strip().startswith("error: unknown score")
+
+
+@pytest.mark.slow
+def test_a_fit_rejector_is_fitted_for_a_checkpoint_and_read_by_its_classifier(checkpoint_copy,
+                                                                            tmp_path):
+    done = run_module("model.openset", f"checkpoint={checkpoint_copy}", "score=not_other_fit",
+                      "size=40", f"out={tmp_path / 'fit'}", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    saved = Rejector.load(tmp_path / "fit")
+    assert saved.score == "not_other_fit" and len(saved.references.residuals) == 4
+    # The references are the training split's shapes of the four classes, apart from the
+    # validation shapes the threshold was set on.
+    assert sum(map(len, saved.references.residuals)) == len(saved.references.not_other) <= 40
+    judged = Classifier(checkpoint_copy, rejector=saved)
+    grids = recipe_split(judged.record, "test", 12).voxels
+    assessment = judged.assess(grids)
+    activations = Classifier(checkpoint_copy, rejector=None).activations(grids, residuals=True)
+    assert np.all(activations.residuals > 0)
+    assert np.allclose(assessment.scores, saved.scores(*activations))
+    assert np.array_equal(assessment.accepted, assessment.scores >= saved.threshold)

@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 
 from shapes import CLASSES
-from shapes.dataset import DatasetSpec, RimSpec, render_shape
-from shapes.fitting import MAX_GROWTH, fit_primitive
+from shapes.dataset import DatasetSpec, RimSpec, generate, render_shape
+from shapes.fitting import MAX_GROWTH, fit_primitive, grid_residual
 from shapes.kinds import get_kind
 from shapes.kinds.base import inertia_frame
 from shapes.primitives import Primitive
@@ -95,3 +95,20 @@ def test_a_cone_fitted_to_a_can_s_side_keeps_its_apex_near_the_points():
     assert fit_primitive("cylinder", side).primitive.dims == pytest.approx([0.08, 0.08, 0.1],
                                                                            abs=1e-3)
 
+
+def test_a_primitive_s_grid_fits_its_class_and_two_spheres_fit_none():
+    """grid_residual, an open-set score's fit: one view of each primitive, voxelized as the
+    default recipe does, lies close to its class's fit; a pair of touching spheres lies far from
+    the best fit of every class."""
+    spec = DatasetSpec(rim=RimSpec(probability=0.0), views=(1, 1), splits={"test": 16}, seed=3)
+    primitives = generate(spec, workers=1)["test"]
+    own = [grid_residual(grid, CLASSES[label])
+           for grid, label in zip(primitives.voxels, primitives.labels, strict=True)]
+    pairs = generate(DatasetSpec(rim=RimSpec(probability=0.0), views=(1, 1), splits={"test": 8},
+                                 seed=3, proportions={"other": 1}, negatives=("sphere_pair",)),
+                     workers=1)["test"]
+    best = [min(grid_residual(grid, kind) for kind in CLASSES) for grid in pairs.voxels]
+    assert np.median(own) < 0.6  # voxels: a grid quantizes the surface by half a voxel
+    assert np.median(best) > 1.8 * np.median(own)
+    # Seen from where one sphere hides the other, a pair is a sphere: most, not all, fit worse.
+    assert np.mean(np.array(best)[:, None] > np.array(own)[None]) > 0.75
