@@ -9,11 +9,11 @@ from evaluation.harness import SceneCache
 from evaluation.labels import OTHER, read_manifest
 from model.inference import Classifier
 from model.openset import (
-    FIT_SCORES,
     OTHER_INDEX,
     SCORES,
     auroc,
     fit_for_checkpoint,
+    reads_residuals,
     rejection_at,
 )
 from pipeline.scene import PipelineSpec
@@ -48,7 +48,7 @@ def measure(classifier: Classifier, checkpoint, scores, target: float, size: int
     recipe = classifier.record["dataset"]
     test = generate(DatasetSpec.from_config(recipe | {"splits": {"test": size}}))["test"]
     held_out = set(families) - trained_families(classifier.record)
-    residuals = any(name in FIT_SCORES for name in scores)  # fitted once for every score
+    residuals = any(map(reads_residuals, scores))  # fitted once for every score
 
     def activations(grids):
         return classifier.activations(grids, residuals=residuals)

@@ -11,7 +11,7 @@ December 2026 that took the real objects of ../shared/real from 0.939 to 0.956 a
 calibration error from 0.061 to 0.044, for eight times the inference. A checkpoint that is an
 ensemble (model.ensemble) is read as one classifier: its members' probabilities averaged, their
 features side by side; its gate (model.checkpoint.gate_folder), where it has one, is read beside
-them for the open-set scores `not_other` and `not_other_fit` only. Its probabilities are softened
+them for the open-set score `not_other` only (alone or combined). Its probabilities are softened
 by a temperature: the one stored beside the checkpoint where there is one
 (model.checkpoint.CALIBRATION_FILE, as model.ensemble stores for an ensemble), 1 otherwise;
 `calibrate` fits it on the recipe's validation split. Nothing here depends on training code.
@@ -27,7 +27,14 @@ from scipy.special import softmax
 
 from model import symmetry
 from model.metrics import calibration, fit_temperature, log_probabilities
-from model.openset import FIT_SCORES, GATE_SCORES, OTHER_INDEX, REJECTOR_FILE, Rejector
+from model.openset import (
+    FIT,
+    OTHER_INDEX,
+    REJECTOR_FILE,
+    Rejector,
+    reads_gate,
+    score_parts,
+)
 from shapes import CLASSES, InputError
 from shapes.dataset import DATA_PACKAGES
 from shapes.dataset import versions as package_versions
@@ -208,7 +215,7 @@ class Classifier:
                      for a in (logits, features))
 
     def _assess(self, inputs: np.ndarray) -> Assessment:
-        needs_gate = self.rejector is not None and self.rejector.score in GATE_SCORES
+        needs_gate = self.rejector is not None and reads_gate(self.rejector.score)
         probabilities, *activations = self._activations(inputs, gate=needs_gate)
         softened = soften(probabilities, self.temperature)
         if self.rejector is None:
@@ -240,19 +247,22 @@ class Classifier:
             raise InputError(refusal)
 
     def score_refusal(self, score: str) -> str | None:
-        """Why this classifier cannot give an open-set score, or None where it can."""
+        """Why this classifier cannot give an open-set score (or each score a combination
+        joins), or None where it can."""
+        return next(filter(None, map(self._part_refusal, score_parts(score))), None)
+
+    def _part_refusal(self, score: str) -> str | None:
         if score == "energy" and len(self.models) > 1:
             return ("the energy score reads one net's logits; an ensemble's are the logarithm of "
                     "its mean probabilities (use max_softmax or mahalanobis)")
         if score == "mutual_information" and len(self.models) == 1:
             return ("the mutual_information score measures how an ensemble's members disagree; "
                     "one net has no members")
-        if (score in GATE_SCORES and self.gate is None
+        if (score == "not_other" and self.gate is None
                 and len(self.record["classes"]) != OTHER_INDEX + 1):
-            return f"the {score} score needs a model with an `other` class, or a gate"
-        if score in FIT_SCORES and self.points is not None:
-            return (f"the {score} score fits primitives to occupancy grids; this model reads "
-                    f"point sets")
+            return "the not_other score needs a model with an `other` class, or a gate"
+        if score == FIT and self.points is not None:
+            return "the fit score fits primitives to occupancy grids; this model reads point sets"
         return None
 
 

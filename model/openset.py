@@ -13,19 +13,21 @@ Every score is higher for a more in-distribution grid:
   member, the entropy of the members' mean probabilities less the mean of their entropies: how
   much the members disagree (Lakshminarayanan et al. 2017, Depeweg et al. 2018).
 - `fit`: how well the primitive of the predicted class fits the grid (shapes.fitting's
-  `grid_residual`), read as a conformal p-value among the reference shapes predicted that class:
+  `grid_residual`), read as a conformal p-value among reference shapes predicted that class:
   (1 + how many of them fit no better) / (1 + how many there are), its logarithm the score. It
   asks nothing of training data, so it holds for shapes of any family: a composite, a blob, two
-  spheres fit no single primitive;
-- `not_other_fit`: the gate's `not_other` and `fit` together, the sum of the logarithms of their
-  conformal p-values (Fisher's combination): low where the gate doubts the grid or its class's
-  primitive does not fit it.
+  spheres fit no single primitive.
+
+Several scores joined by `+` (`not_other+fit`, `not_other+mutual_information+fit`) are read
+together: each as a conformal p-value among reference shapes (the fraction of them, itself
+counted in, scoring no better), the sum of their logarithms the score (Fisher's combination):
+low where any part finds the grid unlike the four.
 
 Scores read the raw logits (temperature 1), so a rejector does not change when a classifier's
 temperature is calibrated. A `Rejector` accepts a grid whose score reaches its threshold: the
-quantile of in-distribution scores that rejects the target fraction of them; the p-values are
-read against `References`, in-distribution scores of shapes apart from those the threshold is
-fitted on (as the Gaussians are). Saved as
+quantile of in-distribution scores that rejects the target fraction of them; p-values are read
+against `References`, in-distribution scores of shapes apart from those the threshold is fitted
+on (the shapes the Gaussians are fitted on, for mahalanobis). Saved as
 `rejector.json` beside a checkpoint, `model.inference.Classifier` loads it;
 
     python -m model.openset checkpoint=RUN score=mahalanobis target=0.05 [size=400]
@@ -145,17 +147,21 @@ def _entropy(probabilities: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class References:
-    """In-distribution scores that p-values are read against: per class, the sorted fit
-    residuals of the shapes predicted that class; and the sorted `not_other` scores (None where
-    the score does not combine them)."""
+    """In-distribution scores that a combined score's p-values are read against: per score it
+    combines (`scores`), their sorted values; for `fit`, per class, the sorted fit residuals of
+    the shapes predicted that class (`residuals`; None where `fit` is not combined)."""
 
-    residuals: tuple[np.ndarray, ...]
-    not_other: np.ndarray | None = None
+    scores: dict[str, np.ndarray]
+    residuals: tuple[np.ndarray, ...] | None = None
 
     @classmethod
-    def fit(cls, logits, residuals, not_other_scores=None) -> "References":
-        """From in-distribution shapes' logits (the prediction), fit residuals and, for
-        `not_other_fit`, their not_other scores. Every class needs a shape predicted it."""
+    def fit(cls, scores: dict, logits=None, residuals=None) -> "References":
+        """From in-distribution shapes' scores (name: values) and, for `fit`, their logits (the
+        prediction) and fit residuals. Every class needs a shape predicted it."""
+        sorted_scores = {name: np.sort(_scores(values, f"{name} scores"))
+                         for name, values in scores.items()}
+        if residuals is None:
+            return cls(sorted_scores)
         predicted, residuals = _predicted(logits), _scores(residuals, "fit residuals")
         if residuals.shape != predicted.shape:
             raise InputError(f"one fit residual per grid: {len(residuals)} for {len(predicted)}")
@@ -163,38 +169,43 @@ class References:
         if missing:
             raise InputError(f"no reference shape was predicted class {missing[0]}: fit "
                              f"references need shapes of every class (a larger size)")
-        return cls(tuple(np.sort(residuals[predicted == c]) for c in range(OTHER_INDEX)),
-                   None if not_other_scores is None else np.sort(
-                       _scores(not_other_scores, "not_other scores")))
+        return cls(sorted_scores,
+                   tuple(np.sort(residuals[predicted == c]) for c in range(OTHER_INDEX)))
+
+    def p_values(self, name: str, values) -> np.ndarray:
+        """Per grid: the fraction of the references (itself counted in) whose score `name` is at
+        most its own."""
+        if name not in self.scores:
+            raise InputError(f"these references hold no {name} scores")
+        lower = np.searchsorted(self.scores[name], _scores(values, f"{name} scores"), "right")
+        return (1 + lower) / (1 + len(self.scores[name]))
 
     def fit_p_values(self, logits, residuals) -> np.ndarray:
         """Per grid: the fraction of its predicted class's references (itself counted in) whose
         residual is at least its own."""
+        if self.residuals is None:
+            raise InputError("these references hold no fit residuals")
         predicted, residuals = _predicted(logits), _scores(residuals, "fit residuals")
         worse = np.array([len(self.residuals[c]) - np.searchsorted(self.residuals[c], r)
                           for c, r in zip(predicted, residuals, strict=True)])
         sizes = np.array([len(self.residuals[c]) for c in predicted])
         return (1 + worse) / (1 + sizes)
 
-    def not_other_p_values(self, scores) -> np.ndarray:
-        """Per grid: the fraction of the references (itself counted in) whose not_other score is
-        at most its own."""
-        if self.not_other is None:
-            raise InputError("these references hold no not_other scores")
-        lower = np.searchsorted(self.not_other, _scores(scores, "not_other scores"), "right")
-        return (1 + lower) / (1 + len(self.not_other))
+    def names(self) -> set[str]:
+        """The scores these references serve."""
+        return set(self.scores) | ({FIT} if self.residuals is not None else set())
 
     def to_record(self) -> dict:
-        record = {"residuals": [r.tolist() for r in self.residuals]}
-        if self.not_other is not None:
-            record["not_other"] = self.not_other.tolist()
+        record = {"scores": {name: values.tolist() for name, values in self.scores.items()}}
+        if self.residuals is not None:
+            record["residuals"] = [r.tolist() for r in self.residuals]
         return record
 
     @classmethod
     def from_record(cls, record: dict) -> "References":
-        not_other = record.get("not_other")
-        return cls(tuple(np.array(r, float) for r in record["residuals"]),
-                   None if not_other is None else np.array(not_other, float))
+        residuals = record.get("residuals")
+        return cls({name: np.array(values, float) for name, values in record["scores"].items()},
+                   None if residuals is None else tuple(np.array(r, float) for r in residuals))
 
 
 def _predicted(logits) -> np.ndarray:
@@ -203,30 +214,67 @@ def _predicted(logits) -> np.ndarray:
 
 
 LOGIT_SCORES = {"max_softmax": max_softmax, "energy": energy, "not_other": not_other}
-FIT_SCORES = ("fit", "not_other_fit")  # read fit residuals of the grids (Activations.residuals)
-GATE_SCORES = ("not_other", "not_other_fit")  # read an ensemble's gate where it has one
-SCORES = (*LOGIT_SCORES, "mahalanobis", "mutual_information", *FIT_SCORES)
+FIT = "fit"  # reads the grids' fit residuals (Activations.residuals)
+SCORES = (*LOGIT_SCORES, "mahalanobis", "mutual_information", FIT)
+
+
+def score_parts(name: str) -> tuple[str, ...]:
+    """The scores a score's name combines, joined by `+` ("not_other+fit"); a plain score is its
+    one part."""
+    parts = tuple(str(name).split("+"))
+    for part in parts:
+        if part not in SCORES:
+            raise InputError(f"unknown score {part!r} (known: {', '.join(SCORES)}; or several "
+                             f"joined by +)")
+    if len(set(parts)) < len(parts):
+        raise InputError(f"the score {name!r} names one score twice")
+    return parts
 
 
 def check_score(name: str) -> str:
-    if name not in SCORES:
-        raise InputError(f"unknown score {name!r} (known: {', '.join(SCORES)})")
+    score_parts(name)
     return name
+
+
+def needs_references(name: str) -> bool:
+    """Whether a score is read as p-values among reference shapes: a combination, or `fit`."""
+    parts = score_parts(name)
+    return len(parts) > 1 or FIT in parts
+
+
+def reads_residuals(name: str) -> bool:
+    return FIT in score_parts(name)
+
+
+def reads_gate(name: str) -> bool:
+    """Whether a score reads an ensemble's gate (not_other, alone or combined)."""
+    return "not_other" in score_parts(name)
 
 
 def score_of(name: str, logits, features, gaussians: Gaussians | None = None,
              members=None, gate=None, residuals=None,
              references: References | None = None) -> np.ndarray:
     """The score `name` of each grid from its logits, penultimate features, members' logits,
-    gate's logits and fit residuals (model.inference.Activations)."""
-    if check_score(name) in FIT_SCORES:
-        if references is None or residuals is None:
-            raise InputError(f"the {name} score needs the grids' fit residuals and references")
-        score = np.log(references.fit_p_values(logits, residuals))
-        if name == "not_other_fit":
-            score += np.log(references.not_other_p_values(
-                score_of("not_other", logits, features, gate=gate)))
-        return score
+    gate's logits and fit residuals (model.inference.Activations). A combination, or `fit`, is
+    the sum of the logarithms of its parts' p-values among the `references`."""
+    if not needs_references(name):
+        return _plain_score(name, logits, features, gaussians, members, gate)
+    if references is None:
+        raise InputError(f"the {name} score needs references (in-distribution scores)")
+    total = np.zeros(len(_logits(logits)))
+    for part in score_parts(name):
+        if part == FIT:
+            if residuals is None:
+                raise InputError(f"the {name} score needs the grids' fit residuals")
+            total += np.log(references.fit_p_values(logits, residuals))
+        else:
+            total += np.log(references.p_values(part, _plain_score(part, logits, features,
+                                                                    gaussians, members, gate)))
+    return total
+
+
+def _plain_score(name: str, logits, features, gaussians, members, gate) -> np.ndarray:
+    """A score of SCORES but `fit`, read off the activations."""
     if name == "mahalanobis":
         if gaussians is None:
             raise InputError("the mahalanobis score needs Gaussians fitted on features")
@@ -281,10 +329,10 @@ def rejection_at(in_scores, out_scores, false_rejection: float = 0.05) -> float:
 
 @dataclass(frozen=True)
 class Rejector:
-    """Accepts a grid whose `score` (one of SCORES) is at least `threshold`; `mahalanobis` scores
-    with its `gaussians`, the fit scores with their `references`. `symmetric`: whether it was
-    fitted on logits and features averaged over model.symmetry's symmetries (a classifier must
-    read them the same way)."""
+    """Accepts a grid whose `score` (one of SCORES, or several joined by `+`) is at least
+    `threshold`; `mahalanobis` scores with its `gaussians`, a combination or `fit` with its
+    `references`. `symmetric`: whether it was fitted on logits and features averaged over
+    model.symmetry's symmetries (a classifier must read them the same way)."""
 
     score: str
     threshold: float
@@ -294,19 +342,22 @@ class Rejector:
     references: References | None = None
 
     def __post_init__(self):
-        if (check_score(self.score) == "mahalanobis") != (self.gaussians is not None):
-            raise InputError("a rejector has Gaussians if and only if its score is mahalanobis")
-        if self.needs_residuals != (self.references is not None):
-            raise InputError(f"a rejector has references if and only if its score is one of "
-                             f"{', '.join(FIT_SCORES)}")
-        if self.score == "not_other_fit" and self.references.not_other is None:
-            raise InputError("a not_other_fit rejector's references need not_other scores")
+        parts = score_parts(self.score)
+        if ("mahalanobis" in parts) != (self.gaussians is not None):
+            raise InputError("a rejector has Gaussians if and only if its score reads "
+                             "mahalanobis")
+        if needs_references(self.score) != (self.references is not None):
+            raise InputError("a rejector has references if and only if its score is fit or a "
+                             "combination")
+        if self.references is not None and self.references.names() != set(parts):
+            raise InputError(f"a {self.score} rejector's references serve "
+                             f"{'+'.join(sorted(self.references.names()))}")
         _fraction("target_false_rejection", self.target_false_rejection)
 
     @property
     def needs_residuals(self) -> bool:
         """Whether the score reads the grids' fit residuals (Activations.residuals)."""
-        return self.score in FIT_SCORES
+        return reads_residuals(self.score)
 
     @classmethod
     def fit(cls, score: str, in_scores, target_false_rejection: float = 0.05,
@@ -382,35 +433,36 @@ def fit_for_checkpoint(checkpoint, score: str, target: float = 0.05, size: int =
                        symmetric: bool = True) -> Rejector:
     """A rejector for a checkpoint read `symmetric` or not (model.inference.Classifier), fitted on
     `size` shapes of its recipe: the threshold on the validation split, the Gaussians
-    (mahalanobis) or references (the fit scores) on the training split, so that the threshold is
-    set on shapes they were not fitted on. Shapes of the negative class are left out."""
+    (mahalanobis) and references (fit, a combination) on the training split, so that the
+    threshold is set on shapes they were not fitted on. Shapes of the negative class are left
+    out."""
     from model.inference import Classifier
     from shapes.dataset import DatasetSpec, generate
 
-    check_score(score)
+    parts = score_parts(score)
     _fraction("target", target)
     classifier = Classifier(checkpoint, rejector=None, symmetric=symmetric)
     classifier.check_score(score)
-    fit_scores = score in FIT_SCORES
-    splits = {"val": size} | ({"train": size} if score == "mahalanobis" or fit_scores else {})
+    on_train = "mahalanobis" in parts or needs_references(score)
+    splits = {"val": size} | ({"train": size} if on_train else {})
     data = generate(DatasetSpec.from_config(classifier.record["dataset"] | {"splits": splits}))
 
     def known(split):
         """Activations and labels of a split's shapes of the four classes."""
         keep = data[split].labels < OTHER_INDEX
-        return (classifier.activations(data[split].voxels[keep], residuals=fit_scores),
+        return (classifier.activations(data[split].voxels[keep],
+                                       residuals=reads_residuals(score)),
                 data[split].labels[keep])
 
     gaussians = references = None
-    if score == "mahalanobis":
-        activations, labels = known("train")
-        gaussians = Gaussians.fit(activations.features, labels)
-    if fit_scores:
-        activations, _ = known("train")
-        references = References.fit(
-            activations.logits, activations.residuals,
-            score_of("not_other", activations.logits, activations.features, gate=activations.gate)
-            if score == "not_other_fit" else None)
+    if on_train:
+        (logits, features, members, gate, residuals), labels = known("train")
+        if "mahalanobis" in parts:
+            gaussians = Gaussians.fit(features, labels)
+        if needs_references(score):
+            references = References.fit(
+                {part: _plain_score(part, logits, features, gaussians, members, gate)
+                 for part in parts if part != FIT}, logits, residuals)
     logits, features, members, gate, residuals = known("val")[0]
     return Rejector.fit(score, score_of(score, logits, features, gaussians, members, gate,
                                         residuals, references),

@@ -33,9 +33,9 @@ def test_every_family_is_measured_against_the_four_classes():
     # The shipped checkpoint is an ensemble with a gate: no energy score; the gate's not_other
     # first, the members' disagreement (model.inference.Classifier) and the primitives' fit
     assert default_scores(classifier) == ["not_other", "max_softmax", "mahalanobis",
-                                          "mutual_information", "fit", "not_other_fit"]
-    results = measure(classifier, "default", ["not_other", "mutual_information", "fit"], 0.1, 24,
-                      6, ["bowl", "tetrahedron"], 0, np.zeros((0, 30, 30, 30), np.uint8))
+                                          "mutual_information", "fit"]
+    results = measure(classifier, "default", ["not_other", "mutual_information", "not_other+fit"],
+                      0.1, 24, 6, ["bowl", "tetrahedron"], 0, np.zeros((0, 30, 30, 30), np.uint8))
     for row in results.values():
         assert set(row["families"]) == {"bowl", "tetrahedron"}
         for figures in row["families"].values():

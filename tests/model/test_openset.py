@@ -123,48 +123,62 @@ def test_bad_score_names_and_targets_are_one_line_errors():
         with pytest.raises(InputError, match="must lie strictly between 0 and 1") as error:
             Rejector.fit("energy", [1.0, 2.0], target)
         _one_line(error)
-    with pytest.raises(InputError, match="if and only if its score is mahalanobis"):
+    with pytest.raises(InputError, match="if and only if its score reads mahalanobis"):
         Rejector("mahalanobis", 0.0, 0.05)
 
 
-def test_fit_p_values_rank_a_residual_among_its_predicted_class_s_references():
+def test_p_values_rank_a_grid_among_the_references_and_combinations_add_their_logarithms():
     # Three references predicted cube, one cylinder, one cone, one sphere; an `other` output is
     # not a class a grid is predicted.
     logits = np.c_[np.eye(4)[[0, 0, 0, 1, 2, 3]], np.full(6, 9.0)]
-    references = References.fit(logits, [0.6, 0.2, 0.4, 1.0, 1.0, 1.0], [0.8, 0.2, 0.5, 1, 1, 1])
+    references = References.fit({"not_other": [0.8, 0.2, 0.5, 1, 1, 1]}, logits,
+                                [0.6, 0.2, 0.4, 1.0, 1.0, 1.0])
     assert references.residuals[0].tolist() == [0.2, 0.4, 0.6]
+    assert references.names() == {"not_other", "fit"}
     probe = np.eye(4)[[0, 0, 0, 1]]
     # (1 + references fitting no better) / (1 + references): a grid that fits worse than all
     # three cube references gets the least, 1/4; one on a par with the cylinder's, all of it.
     p = references.fit_p_values(probe, [0.1, 0.5, 0.9, 1.0])
     assert p.tolist() == [1.0, 0.5, 0.25, 1.0]
-    # not_other scores: (1 + references scoring at most as much) / (1 + references).
-    assert references.not_other_p_values([0.1, 0.5, 1.0]).tolist() == [1 / 7, 3 / 7, 1.0]
+    # Other scores, higher for in-distribution: (1 + references at most as high) / (1 + all).
+    assert references.p_values("not_other", [0.1, 0.5, 1.0]).tolist() == [1 / 7, 3 / 7, 1.0]
     gate = np.c_[np.zeros((4, 4)), np.log([4 / 9, 4 / 9, 36, 36])]  # not_other .9 .9 .1 .1
-    combined = score_of("not_other_fit", probe, None, gate=gate, residuals=[0.1, 0.5, 0.9, 1.0],
+    combined = score_of("not_other+fit", probe, None, gate=gate, residuals=[0.1, 0.5, 0.9, 1.0],
                         references=references)
     assert np.allclose(combined, np.log(p) + np.log([4 / 7, 4 / 7, 1 / 7, 1 / 7]))
     assert np.allclose(score_of("fit", probe, None, residuals=[0.1, 0.5, 0.9, 1.0],
                                 references=references), np.log(p))
+    ranked = References.fit({"max_softmax": [0.5, 0.7, 0.9], "energy": [1.0, 2.0, 3.0]})
+    sure = np.log([[9.0, 1, 1, 1], [1.0, 1, 1, 1]])  # max softmax 0.75 and 0.25
+    assert np.allclose(score_of("max_softmax+energy", sure, None, references=ranked),
+                       np.log([3 / 4, 1 / 4]) + np.log([3 / 4, 2 / 4]))  # energy 2.48, 1.39
 
 
-def test_fit_references_and_rejectors_are_checked():
+def test_scores_references_and_rejectors_are_checked():
+    for name, message in (("entropy", "unknown score 'entropy'"),
+                          ("not_other+entropy", "unknown score 'entropy'"),
+                          ("fit+fit", "names one score twice")):
+        with pytest.raises(InputError, match=message) as error:
+            score_of(name, np.eye(4), None)
+        _one_line(error)
     with pytest.raises(InputError, match="no reference shape was predicted class 2") as error:
-        References.fit(np.eye(4)[[0, 1, 3]], [0.1, 0.2, 0.3])
+        References.fit({}, np.eye(4)[[0, 1, 3]], [0.1, 0.2, 0.3])
     _one_line(error)
     with pytest.raises(InputError, match="one fit residual per grid"):
-        References.fit(np.eye(4), [0.1, 0.2])
-    with pytest.raises(InputError, match="needs the grids' fit residuals and references"):
+        References.fit({}, np.eye(4), [0.1, 0.2])
+    with pytest.raises(InputError, match="needs references"):
         score_of("fit", np.eye(4), None)
-    references = References.fit(np.eye(4), [0.1, 0.2, 0.3, 0.4])
-    with pytest.raises(InputError, match="references if and only if its score is one of fit"):
+    references = References.fit({}, np.eye(4), [0.1, 0.2, 0.3, 0.4])
+    with pytest.raises(InputError, match="needs the grids' fit residuals"):
+        score_of("fit", np.eye(4), None, references=references)
+    with pytest.raises(InputError, match="references if and only if its score is fit or a comb"):
         Rejector("fit", -1.0, 0.05)
     with pytest.raises(InputError, match="references if and only if"):
         Rejector("max_softmax", 0.5, 0.05, references=references)
-    with pytest.raises(InputError, match="not_other_fit rejector's references need not_other"):
-        Rejector("not_other_fit", -1.0, 0.05, references=references)
+    with pytest.raises(InputError, match=r"a not_other\+fit rejector's references serve fit"):
+        Rejector("not_other+fit", -1.0, 0.05, references=references)
     with pytest.raises(InputError, match="hold no not_other scores"):
-        references.not_other_p_values([0.5])
+        references.p_values("not_other", [0.5])
     rejector = Rejector.fit("fit", np.log([0.6, 0.8, 1.0]), 0.3, references=references)
     again = Rejector.from_record(json.loads(json.dumps(rejector.to_record())))
     assert again.needs_residuals and again.threshold == rejector.threshold
@@ -210,14 +224,15 @@ def test_a_rejector_fitted_for_a_checkpoint_is_loaded_beside_it(checkpoint_copy,
 @pytest.mark.slow
 def test_a_fit_rejector_is_fitted_for_a_checkpoint_and_read_by_its_classifier(checkpoint_copy,
                                                                             tmp_path):
-    done = run_module("model.openset", f"checkpoint={checkpoint_copy}", "score=not_other_fit",
+    done = run_module("model.openset", f"checkpoint={checkpoint_copy}", "score=not_other+fit",
                       "size=40", f"out={tmp_path / 'fit'}", cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     saved = Rejector.load(tmp_path / "fit")
-    assert saved.score == "not_other_fit" and len(saved.references.residuals) == 4
+    assert saved.score == "not_other+fit" and len(saved.references.residuals) == 4
     # The references are the training split's shapes of the four classes, apart from the
     # validation shapes the threshold was set on.
-    assert sum(map(len, saved.references.residuals)) == len(saved.references.not_other) <= 40
+    assert sum(map(len, saved.references.residuals)) == len(saved.references.scores[
+        "not_other"]) <= 40
     judged = Classifier(checkpoint_copy, rejector=saved)
     grids = recipe_split(judged.record, "test", 12).voxels
     assessment = judged.assess(grids)

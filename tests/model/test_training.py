@@ -193,7 +193,7 @@ def test_a_pointnet_run_trains_on_points_and_its_checkpoint_classifies_clouds(tm
     voxels = np.load(data / "test.npz")["voxels"][:5]
     assert classifier.grids(voxels).shape == (5, 4)
     assert classifier.activations(voxels)[1].shape == (5, 16)
-    assert "this model reads point sets" in classifier.score_refusal("fit")
+    assert "this model reads point sets" in classifier.score_refusal("max_softmax+fit")
 
 
 def test_a_point_model_names_a_dataset_without_points(tmp_path):
