@@ -4,7 +4,8 @@
         [real=../shared/real/manifest.csv]
 
 For each score of model.openset, a rejector is fitted on the checkpoint's recipe (threshold at
-`target` false rejection on its validation split) and measured on the four classes' shapes of its
+`target` false rejection on its validation split, rendered clean where `clean`, as the shipped
+rejector is) and measured on the four classes' shapes of its
 test split (false rejection), on `per_family` shapes of each negative family of
 shapes.kinds.NEGATIVES (AUROC, rejected at the threshold), and on the `other` objects of a real
 manifest, each cut out and scored whole; and each family's rejection at the threshold that rejects
@@ -74,14 +75,18 @@ def main(config: DictConfig) -> None:
         for name in ("size", "per_family"):
             if not isinstance(config[name], int) or config[name] < 2:
                 raise InputError(f"{name} must be an integer >= 2, got {config[name]!r}")
+        if not isinstance(config.clean, bool):
+            raise InputError(f"clean must be true or false, got {config.clean!r}")
         classifier = Classifier(config.checkpoint, rejector=None, symmetric=config.symmetric)
         scores = (OmegaConf.to_object(config.scores) if config.scores is not None
                   else default_scores(classifier))
+        for name in scores:  # before any shape is made
+            classifier.check_score(name)
         real = real_other_grids(classifier, config.real) if config.real else None
         results = measure(classifier, config.checkpoint, scores, float(config.target),
                           config.size, config.per_family,
                           None if config.families is None else OmegaConf.to_object(
-                              config.families), config.seed, real)
+                              config.families), config.seed, real, config.clean)
     except InputError as error:
         sys.exit(f"error: {error}")
     wall = round(time.perf_counter() - started, 1)

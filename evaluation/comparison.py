@@ -23,7 +23,7 @@ from evaluation.harness import SceneCache, classify_objects, config_paths, progr
 from evaluation.labels import OTHER, read_manifest
 from evaluation.metrics import per_class, summary
 from model.inference import Classifier, recipe_split
-from model.openset import SCORES
+from model.openset import check_score
 from pipeline.geometric import GEOMETRIC
 from pipeline.scene import PipelineSpec
 from shapes import CLASSES, InputError
@@ -319,9 +319,11 @@ class StudySpec:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 0 or value == 1:
                 raise InputError(f"{name}={value!r} must be 0 or an integer >= 2")
-        if self.open_set_score not in SCORES:
-            raise InputError(f"open_set_score={self.open_set_score!r} is not a score (known: "
-                             f"{', '.join(SCORES)})")
+        try:
+            check_score(self.open_set_score)
+        except InputError as error:
+            raise InputError(f"open_set_score={self.open_set_score!r} is not a score "
+                             f"({error})") from None
         if not isinstance(self.symmetric, bool):
             raise InputError(f"symmetric={self.symmetric!r} must be true or false")
         if self.corruption_families is not None:

@@ -39,11 +39,13 @@ def default_scores(classifier: Classifier) -> list[str]:
 
 
 def measure(classifier: Classifier, checkpoint, scores, target: float, size: int,
-            per_family: int, families, seed: int, real_grids: np.ndarray | None) -> dict:
+            per_family: int, families, seed: int, real_grids: np.ndarray | None,
+            clean: bool = False) -> dict:
     """Per score: its threshold, false rejection on the recipe's test split, AUROC and rejection
     of each family (and of the real `other` objects): at the threshold fitted on the validation
-    split (`rejected`) and at the one that rejects `target` of the test split's four classes
-    (`rejected_at_target`, the ROC's point)."""
+    split (`rejected`; rendered clean where `clean`, model.openset.fit_for_checkpoint) and at the
+    one that rejects `target` of the test split's four classes (`rejected_at_target`, the ROC's
+    point)."""
     families = list(NEGATIVES) if families is None else [get_negative(f).name for f in families]
     recipe = classifier.record["dataset"]
     test = generate(DatasetSpec.from_config(recipe | {"splits": {"test": size}}))["test"]
@@ -59,7 +61,8 @@ def measure(classifier: Classifier, checkpoint, scores, target: float, size: int
     real = None if real_grids is None or not len(real_grids) else activations(real_grids)
     results = {}
     for name in scores:
-        rejector = fit_for_checkpoint(checkpoint, name, target, size, classifier.symmetric)
+        rejector = fit_for_checkpoint(checkpoint, name, target, size, classifier.symmetric,
+                                      clean)
         in_scores = rejector.scores(*known)
         row = {"threshold": rejector.threshold,
                "false_rejection": float(np.mean(~rejector.passes(in_scores))), "families": {}}

@@ -20,8 +20,12 @@ ensemble's: its test split, its validation split for the temperature or a reject
 `--gate`: a net trained with the negative class `other` (a recipe with `proportions.other`),
 copied into OUT/gate. It names no class; its 1 - p(other) is the ensemble's open-set score
 (model.openset's `not_other`), and OUT gets the rejector of that score at 5 % false rejection of
-the recipe's validation split (`--rejector-size` of its shapes, rejector.json), so that every
-reader of the ensemble sends what the gate takes for none of the four to `unknown`.
+the recipe's validation split rendered clean (`--rejector-size` of its shapes, rejector.json), so
+that every reader of the ensemble sends what the gate takes for none of the four to `unknown`.
+Clean, not randomized as the recipe renders its validation split: real objects, once segmented,
+fit their primitives as clean views do, not as the randomized ones (RMS residual median 0.39
+voxels, clean 0.47, randomized 1.02), and a threshold set on the randomized views refused 0.75 %
+of the clean test and 2 of the 5 real bowls through the loop, against 3 of 5 (docs/open_set.md).
 """
 
 import argparse
@@ -88,7 +92,7 @@ def make_ensemble(out, members: list, test_size: int | None = None,
             "members": sourced[:len(members)]}
         if gate is not None:
             rejector = fit_for_checkpoint(staging, "not_other", GATE_FALSE_REJECTION,
-                                          rejector_size)
+                                          rejector_size, clean=True)
             rejector.save(staging)
             metrics |= {"gate": sourced[-1], "rejector": rejector.to_record() | {
                 "size": rejector_size}}

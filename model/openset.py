@@ -33,10 +33,10 @@ on (the shapes the Gaussians are fitted on, for mahalanobis). Saved as
     python -m model.openset checkpoint=RUN score=mahalanobis target=0.05 [size=400]
         [symmetric=true] [out=DIR]
 
-fits one on the checkpoint's recipe: the Gaussians or references on its training split, the
-threshold on its validation split (`size` shapes each), on the logits and features of the
-classifier read as `symmetric` says (the rejector records it; a classifier read the other way
-refuses it).
+fits one on the checkpoint's recipe: the Gaussians and references on its training split, the
+threshold on its validation split (`size` shapes each; with `clean=true` rendered without the
+recipe's randomization, as its test split is), on the logits and features of the classifier read
+as `symmetric` says (the rejector records it; a classifier read the other way refuses it).
 """
 
 import json
@@ -332,7 +332,9 @@ class Rejector:
     """Accepts a grid whose `score` (one of SCORES, or several joined by `+`) is at least
     `threshold`; `mahalanobis` scores with its `gaussians`, a combination or `fit` with its
     `references`. `symmetric`: whether it was fitted on logits and features averaged over
-    model.symmetry's symmetries (a classifier must read them the same way)."""
+    model.symmetry's symmetries (a classifier must read them the same way). `clean`: whether its
+    threshold was set on validation shapes rendered without the recipe's randomization (what it
+    was fitted on, recorded; it scores alike)."""
 
     score: str
     threshold: float
@@ -340,6 +342,7 @@ class Rejector:
     gaussians: Gaussians | None = None
     symmetric: bool = False
     references: References | None = None
+    clean: bool = False
 
     def __post_init__(self):
         parts = score_parts(self.score)
@@ -362,12 +365,12 @@ class Rejector:
     @classmethod
     def fit(cls, score: str, in_scores, target_false_rejection: float = 0.05,
             gaussians: Gaussians | None = None, symmetric: bool = False,
-            references: References | None = None) -> "Rejector":
+            references: References | None = None, clean: bool = False) -> "Rejector":
         """The rejector of `score` that rejects the fraction `target_false_rejection` of these
         in-distribution scores (held out from what the Gaussians or references were fitted
         on)."""
         return cls(score, threshold_at(in_scores, target_false_rejection),
-                   target_false_rejection, gaussians, symmetric, references)
+                   target_false_rejection, gaussians, symmetric, references, clean)
 
     def scores(self, logits, features, members=None, gate=None, residuals=None) -> np.ndarray:
         """The score of each grid from its logits, its penultimate features, its members' logits,
@@ -386,7 +389,7 @@ class Rejector:
     def to_record(self) -> dict:
         record = {"score": self.score, "threshold": self.threshold,
                   "target_false_rejection": self.target_false_rejection,
-                  "symmetric": self.symmetric}
+                  "symmetric": self.symmetric, "clean": self.clean}
         if self.gaussians is not None:
             record["gaussians"] = {"means": self.gaussians.means.tolist(),
                                    "precision": self.gaussians.precision.tolist()}
@@ -404,7 +407,8 @@ class Rejector:
                                                                 np.array(gaussians["precision"],
                                                                          float)),
                        bool(record.get("symmetric", False)),
-                       None if references is None else References.from_record(references))
+                       None if references is None else References.from_record(references),
+                       bool(record.get("clean", False)))
         except (KeyError, TypeError, ValueError, AttributeError) as error:
             raise InputError(f"not a rejector record: {type(error).__name__} {error}") from None
 
@@ -430,12 +434,13 @@ class Rejector:
 
 
 def fit_for_checkpoint(checkpoint, score: str, target: float = 0.05, size: int = 400,
-                       symmetric: bool = True) -> Rejector:
+                       symmetric: bool = True, clean: bool = False) -> Rejector:
     """A rejector for a checkpoint read `symmetric` or not (model.inference.Classifier), fitted on
     `size` shapes of its recipe: the threshold on the validation split, the Gaussians
     (mahalanobis) and references (fit, a combination) on the training split, so that the
     threshold is set on shapes they were not fitted on. Shapes of the negative class are left
-    out."""
+    out. `clean`: the validation shapes are rendered without the recipe's randomization (as its
+    test split is), the training shapes as the recipe renders them."""
     from model.inference import Classifier
     from shapes.dataset import DatasetSpec, generate
 
@@ -445,7 +450,12 @@ def fit_for_checkpoint(checkpoint, score: str, target: float = 0.05, size: int =
     classifier.check_score(score)
     on_train = "mahalanobis" in parts or needs_references(score)
     splits = {"val": size} | ({"train": size} if on_train else {})
-    data = generate(DatasetSpec.from_config(classifier.record["dataset"] | {"splits": splits}))
+    recipe = classifier.record["dataset"] | {"splits": splits}
+    if clean:
+        randomize = recipe.get("randomize", {})
+        recipe["randomize"] = randomize | {"splits": [
+            split for split in randomize.get("splits", ()) if split != "val"]}
+    data = generate(DatasetSpec.from_config(recipe))
 
     def known(split):
         """Activations and labels of a split's shapes of the four classes."""
@@ -466,7 +476,7 @@ def fit_for_checkpoint(checkpoint, score: str, target: float = 0.05, size: int =
     logits, features, members, gate, residuals = known("val")[0]
     return Rejector.fit(score, score_of(score, logits, features, gaussians, members, gate,
                                         residuals, references),
-                        target, gaussians, classifier.symmetric, references)
+                        target, gaussians, classifier.symmetric, references, clean)
 
 
 def main(argv=None) -> None:
@@ -478,10 +488,10 @@ def main(argv=None) -> None:
     parser = argparse.ArgumentParser(
         description="Fit an open-set rejector for a checkpoint (model.openset's docstring).",
         usage="python -m model.openset checkpoint=RUN score=mahalanobis target=0.05 "
-              "[size=400] [symmetric=true] [out=DIR]")
+              "[size=400] [symmetric=true] [clean=false] [out=DIR]")
     parser.add_argument("settings", nargs="*", metavar="KEY=VALUE")
     settings = {"checkpoint": "default", "score": "mahalanobis", "target": "0.05", "size": "400",
-                "symmetric": "true", "out": None}
+                "symmetric": "true", "clean": "false", "out": None}
     try:
         for item in parser.parse_args(argv).settings:
             key, sep, value = item.partition("=")
@@ -495,17 +505,19 @@ def main(argv=None) -> None:
             raise InputError(f"target must be a number and size an integer ({error})") from None
         if size < 2:
             raise InputError(f"size must be an integer >= 2, got {size}")
-        if settings["symmetric"] not in ("true", "false"):
-            raise InputError(f"symmetric must be true or false, got {settings['symmetric']!r}")
+        for key in ("symmetric", "clean"):
+            if settings[key] not in ("true", "false"):
+                raise InputError(f"{key} must be true or false, got {settings[key]!r}")
         rejector = fit_for_checkpoint(settings["checkpoint"], settings["score"], target, size,
-                                      settings["symmetric"] == "true")
+                                      settings["symmetric"] == "true", settings["clean"] == "true")
         out = Path(settings["out"]) if settings["out"] else resolve(settings["checkpoint"])
         out.mkdir(parents=True, exist_ok=True)
         path = rejector.save(out)
     except InputError as error:
         sys.exit(f"error: {error}")
+    shapes = "clean validation shapes" if rejector.clean else "validation shapes"
     print(f"{rejector.score}: threshold {rejector.threshold:.6g} rejects "
-          f"{rejector.target_false_rejection:.0%} of the validation shapes; {path}")
+          f"{rejector.target_false_rejection:.0%} of the {shapes}; {path}")
 
 
 if __name__ == "__main__":

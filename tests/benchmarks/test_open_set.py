@@ -7,6 +7,7 @@ from benchmarks.open_set import summary_line, table
 from evaluation.open_set import default_scores, measure, negative_grids, trained_families
 from model.inference import Classifier
 from shapes.dataset import DatasetSpec
+from tests.helpers import run_module
 
 
 def test_families_trained_on_come_from_the_recipe():
@@ -55,3 +56,15 @@ def test_every_family_is_measured_against_the_four_classes():
     assert "| tetrahedron | no |" in table(results, 0.1)
     assert "not_other at 10%" in table(results, 0.1)
     assert summary_line(results).startswith("heldout_auroc=none")
+
+
+@pytest.mark.parametrize(("setting", "message"), [
+    ("clean=maybe", "clean must be true or false, got 'maybe'"),
+    ("size=1", "size must be an integer >= 2, got 1"),
+    ("scores=[not_other+entropy]", "unknown score 'entropy'"),
+])
+def test_bad_settings_stop_with_one_line(tmp_path, setting, message):
+    done = run_module("benchmarks.open_set", setting, f"hydra.run.dir={tmp_path}", cwd=tmp_path)
+    assert done.returncode == 1 and "Traceback" not in done.stderr
+    assert done.stderr.strip().splitlines()[-1].startswith(f"error: {message}")
+    assert not list(tmp_path.glob("*.md"))  # nothing half-written

@@ -16,6 +16,7 @@ from model.openset import (
     Rejector,
     auroc,
     energy,
+    fit_for_checkpoint,
     mahalanobis,
     max_softmax,
     mutual_information,
@@ -225,10 +226,12 @@ def test_a_rejector_fitted_for_a_checkpoint_is_loaded_beside_it(checkpoint_copy,
 def test_a_fit_rejector_is_fitted_for_a_checkpoint_and_read_by_its_classifier(checkpoint_copy,
                                                                             tmp_path):
     done = run_module("model.openset", f"checkpoint={checkpoint_copy}", "score=not_other+fit",
-                      "size=40", f"out={tmp_path / 'fit'}", cwd=tmp_path)
+                      "size=40", "clean=true", f"out={tmp_path / 'fit'}", cwd=tmp_path)
     assert done.returncode == 0, done.stderr
+    assert "of the clean validation shapes" in done.stdout
     saved = Rejector.load(tmp_path / "fit")
     assert saved.score == "not_other+fit" and len(saved.references.residuals) == 4
+    assert saved.clean
     # The references are the training split's shapes of the four classes, apart from the
     # validation shapes the threshold was set on.
     assert sum(map(len, saved.references.residuals)) == len(saved.references.scores[
@@ -240,3 +243,14 @@ def test_a_fit_rejector_is_fitted_for_a_checkpoint_and_read_by_its_classifier(ch
     assert np.all(activations.residuals > 0)
     assert np.allclose(assessment.scores, saved.scores(*activations))
     assert np.array_equal(assessment.accepted, assessment.scores >= saved.threshold)
+
+
+@pytest.mark.slow
+def test_a_threshold_set_on_clean_shapes_lies_above_one_set_on_randomized_ones():
+    """The recipe's validation split is randomized (remnants, occluders, neighbours' fragments):
+    the gate doubts more of those views of the four, so 5 % of them lie lower than 5 % of the
+    same split rendered clean."""
+    randomized = fit_for_checkpoint("default", "not_other", 0.05, 60)
+    clean = fit_for_checkpoint("default", "not_other", 0.05, 60, clean=True)
+    assert clean.clean and not randomized.clean
+    assert clean.threshold > randomized.threshold
