@@ -5,16 +5,15 @@
 
 For each score of model.openset, a rejector is fitted on the checkpoint's recipe (threshold at
 `target` false rejection on its validation split, rendered clean where `clean`, as the shipped
-rejector is) and measured on the four classes' shapes of its
-test split (false rejection), on `per_family` shapes of each negative family of
-shapes.kinds.NEGATIVES (AUROC, rejected at the threshold), and on the `other` objects of a real
-manifest, each cut out and scored whole; and each family's rejection at the threshold that rejects
-`target` of the test split's four classes (the ROC's point, as "rejected at 5 % false
-rejection" is read in the open-set literature). A family is `held out` when the checkpoint's
-training data had none of it (every family, for a model trained without `other`). Writes
-table.md and open_set.json into the run folder; the last line is `heldout_auroc=X
-heldout_rejection=Y false_rejection=Z heldout_rejection_at_target=W` for the first score, over
-the held-out families.
+rejector's is) and measured on the four classes' shapes of its test split (false rejection), on
+`per_family` shapes of each negative family of shapes.kinds.NEGATIVES (AUROC, rejected at the
+threshold), and on the `other` objects of a real manifest, each cut out and scored whole; and each
+family's rejection at the threshold that rejects `target` of the test split's four classes (the
+ROC's point, as "rejected at 5 % false rejection" is read in the open-set literature). A family is
+`held out` when the checkpoint's training data had none of it (every family, for a model trained
+without `other`). Writes table.md and open_set.json into the run folder; the last line is
+`heldout_auroc=X heldout_rejection=Y false_rejection=Z heldout_rejection_at_target=W` for the first
+score, over the held-out families.
 """
 
 import sys

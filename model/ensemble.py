@@ -24,8 +24,9 @@ the recipe's validation split rendered clean (`--rejector-size` of its shapes, r
 that every reader of the ensemble sends what the gate takes for none of the four to `unknown`.
 Clean, not randomized as the recipe renders its validation split: real objects, once segmented,
 fit their primitives as clean views do, not as the randomized ones (RMS residual median 0.39
-voxels, clean 0.47, randomized 1.02), and a threshold set on the randomized views refused 0.75 %
-of the clean test and 2 of the 5 real bowls through the loop, against 3 of 5 (docs/open_set.md).
+voxels, clean 0.47, randomized 1.02); a threshold set on the randomized views refused 0.75 % of
+the clean test where 5 % was asked and sent 2 of the 5 real bowls to `unknown` through the loop,
+one set on clean views 3 of 5 (docs/open_set.md).
 """
 
 import argparse
