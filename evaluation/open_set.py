@@ -12,7 +12,7 @@ from model.openset import (
     OTHER_INDEX,
     SCORES,
     auroc,
-    fit_for_checkpoint,
+    fit_rejectors,
     reads_residuals,
     rejection_at,
 )
@@ -43,7 +43,7 @@ def measure(classifier: Classifier, checkpoint, scores, target: float, size: int
             clean: bool = False) -> dict:
     """Per score: its threshold, false rejection on the recipe's test split, AUROC and rejection
     of each family (and of the real `other` objects): at the threshold fitted on the validation
-    split (`rejected`; rendered clean where `clean`, model.openset.fit_for_checkpoint) and at the
+    split (`rejected`; rendered clean where `clean`, model.openset.fit_rejectors) and at the
     one that rejects `target` of the test split's four classes (`rejected_at_target`, the ROC's
     point)."""
     families = list(NEGATIVES) if families is None else [get_negative(f).name for f in families]
@@ -60,9 +60,8 @@ def measure(classifier: Classifier, checkpoint, scores, target: float, size: int
                  for family in families}
     real = None if real_grids is None or not len(real_grids) else activations(real_grids)
     results = {}
-    for name in scores:
-        rejector = fit_for_checkpoint(checkpoint, name, target, size, classifier.symmetric,
-                                      clean)
+    rejectors = fit_rejectors(checkpoint, scores, target, size, classifier.symmetric, clean)
+    for name, rejector in rejectors.items():
         in_scores = rejector.scores(*known)
         row = {"threshold": rejector.threshold,
                "false_rejection": float(np.mean(~rejector.passes(in_scores))), "families": {}}

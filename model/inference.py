@@ -32,6 +32,7 @@ from model.openset import (
     OTHER_INDEX,
     REJECTOR_FILE,
     Rejector,
+    predicted_class,
     reads_gate,
     score_parts,
 )
@@ -269,9 +270,8 @@ class Classifier:
 def predicted_residuals(voxels: np.ndarray, logits: np.ndarray) -> np.ndarray:
     """Each grid's fit residual (shapes.fitting.grid_residual) for the class its logits predict
     among the four."""
-    predicted = np.asarray(logits)[:, :len(CLASSES)].argmax(axis=1)
-    return np.array([grid_residual(grid, CLASSES[c]) for grid, c in zip(voxels, predicted,
-                                                                       strict=True)])
+    return np.array([grid_residual(grid, CLASSES[c])
+                     for grid, c in zip(voxels, predicted_class(logits), strict=True)])
 
 
 def recipe_split(record: dict, split: str, size: int):

@@ -162,7 +162,7 @@ class References:
                          for name, values in scores.items()}
         if residuals is None:
             return cls(sorted_scores)
-        predicted, residuals = _predicted(logits), _scores(residuals, "fit residuals")
+        predicted, residuals = predicted_class(logits), _scores(residuals, "fit residuals")
         if residuals.shape != predicted.shape:
             raise InputError(f"one fit residual per grid: {len(residuals)} for {len(predicted)}")
         missing = [c for c in range(OTHER_INDEX) if not np.any(predicted == c)]
@@ -185,7 +185,7 @@ class References:
         residual is at least its own."""
         if self.residuals is None:
             raise InputError("these references hold no fit residuals")
-        predicted, residuals = _predicted(logits), _scores(residuals, "fit residuals")
+        predicted, residuals = predicted_class(logits), _scores(residuals, "fit residuals")
         worse = np.array([len(self.residuals[c]) - np.searchsorted(self.residuals[c], r)
                           for c, r in zip(predicted, residuals, strict=True)])
         sizes = np.array([len(self.residuals[c]) for c in predicted])
@@ -208,7 +208,7 @@ class References:
                    None if residuals is None else tuple(np.array(r, float) for r in residuals))
 
 
-def _predicted(logits) -> np.ndarray:
+def predicted_class(logits) -> np.ndarray:
     """The class each row of logits predicts among the four (an `other` output ignored)."""
     return _logits(logits)[:, :OTHER_INDEX].argmax(axis=1)
 
@@ -441,42 +441,56 @@ def fit_for_checkpoint(checkpoint, score: str, target: float = 0.05, size: int =
     threshold is set on shapes they were not fitted on. Shapes of the negative class are left
     out. `clean`: the validation shapes are rendered without the recipe's randomization (as its
     test split is), the training shapes as the recipe renders them."""
+    return fit_rejectors(checkpoint, [score], target, size, symmetric, clean)[score]
+
+
+def fit_rejectors(checkpoint, scores, target: float = 0.05, size: int = 400,
+                  symmetric: bool = True, clean: bool = False) -> dict[str, Rejector]:
+    """A rejector per score, as fit_for_checkpoint fits one, from one set of shapes: each split
+    generated, and its activations (and fits) computed, once for all of them."""
+    from dataclasses import replace
+
     from model.inference import Classifier
     from shapes.dataset import DatasetSpec, generate
 
-    parts = score_parts(score)
+    parts = {score: score_parts(score) for score in scores}
     _fraction("target", target)
     classifier = Classifier(checkpoint, rejector=None, symmetric=symmetric)
-    classifier.check_score(score)
-    on_train = "mahalanobis" in parts or needs_references(score)
-    splits = {"val": size} | ({"train": size} if on_train else {})
-    recipe = classifier.record["dataset"] | {"splits": splits}
+    for score in scores:
+        classifier.check_score(score)
+    on_train = any("mahalanobis" in parts[s] or needs_references(s) for s in scores)
+    spec = DatasetSpec.from_config(classifier.record["dataset"] | {
+        "splits": {"val": size} | ({"train": size} if on_train else {})})
     if clean:
-        randomize = recipe.get("randomize", {})
-        recipe["randomize"] = randomize | {"splits": [
-            split for split in randomize.get("splits", ()) if split != "val"]}
-    data = generate(DatasetSpec.from_config(recipe))
+        spec = replace(spec, randomize=replace(spec.randomize, splits=tuple(
+            split for split in spec.randomize.splits if split != "val")))
+    data = generate(spec)
+    residuals = any(map(reads_residuals, scores))
 
     def known(split):
         """Activations and labels of a split's shapes of the four classes."""
         keep = data[split].labels < OTHER_INDEX
-        return (classifier.activations(data[split].voxels[keep],
-                                       residuals=reads_residuals(score)),
+        return (classifier.activations(data[split].voxels[keep], residuals=residuals),
                 data[split].labels[keep])
 
-    gaussians = references = None
-    if on_train:
-        (logits, features, members, gate, residuals), labels = known("train")
-        if "mahalanobis" in parts:
-            gaussians = Gaussians.fit(features, labels)
+    train = known("train") if on_train else None
+    val, _ = known("val")
+    rejectors = {}
+    for score in scores:
+        gaussians = references = None
+        if "mahalanobis" in parts[score]:
+            gaussians = Gaussians.fit(train[0].features, train[1])
         if needs_references(score):
+            logits, features, members, gate, fits = train[0]
             references = References.fit(
                 {part: _plain_score(part, logits, features, gaussians, members, gate)
-                 for part in parts if part != FIT}, logits, residuals)
-    logits, features, members, gate, residuals = known("val")[0]
-    return Rejector.fit(score, score_of(score, logits, features, gaussians, members, gate,
-                                        residuals, references),
-                        target, gaussians, classifier.symmetric, references, clean)
+                 for part in parts[score] if part != FIT},
+                logits, fits if FIT in parts[score] else None)
+        logits, features, members, gate, fits = val
+        rejectors[score] = Rejector.fit(
+            score, score_of(score, logits, features, gaussians, members, gate, fits, references),
+            target, gaussians, classifier.symmetric, references, clean)
+    return rejectors
 
 
 def main(argv=None) -> None:
