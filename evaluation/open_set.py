@@ -1,7 +1,9 @@
 """How well a classifier tells the four classes from shapes that are none of them: per score of
 `model.openset`, a rejector fitted on the checkpoint's recipe and measured on its test split, on
 the negative families of `shapes.kinds.NEGATIVES` and on real `other` objects (what
-`python -m benchmarks.open_set` prints and a study's comparison gives per run)."""
+`python -m benchmarks.open_set` prints and a study's comparison gives per run). A family that the
+checkpoint's recipe (or its gate's) draws as one of the four classes (`DatasetSpec.variants`) is
+one of them for it, not a negative, and is not measured."""
 
 import numpy as np
 
@@ -17,6 +19,7 @@ from model.openset import (
     rejection_at,
 )
 from pipeline.scene import PipelineSpec
+from shapes import InputError
 from shapes.dataset import DatasetSpec, generate
 from shapes.kinds import NEGATIVES, get_negative
 from shapes.voxelize import voxelize
@@ -30,6 +33,13 @@ def trained_families(record: dict) -> set[str]:
     if not dataset.get("proportions", {}).get("other"):
         return set()
     return set(dataset.get("negatives", NEGATIVES))
+
+
+def variant_families(record: dict) -> set[str]:
+    """The negative families a checkpoint's recipe or its gate's draws as one of the four."""
+    return {family for source in (record, record.get("gate", {}))
+            for shares in (source.get("dataset", {}).get("variants") or {}).values()
+            for family in shares}
 
 
 def default_scores(classifier: Classifier) -> list[str]:
@@ -46,7 +56,13 @@ def measure(classifier: Classifier, checkpoint, scores, target: float, size: int
     split (`rejected`; rendered clean where `clean`, model.openset.fit_rejectors) and at the
     one that rejects `target` of the test split's four classes (`rejected_at_target`, the ROC's
     point)."""
-    families = list(NEGATIVES) if families is None else [get_negative(f).name for f in families]
+    variants = variant_families(classifier.record)
+    families = ([f for f in NEGATIVES if f not in variants] if families is None
+                else [get_negative(f).name for f in families])
+    drawn_as_class = sorted(variants & set(families))
+    if drawn_as_class:
+        raise InputError(f"families={drawn_as_class[0]}: this checkpoint's recipe draws it as "
+                         "one of the four classes (variants), not as a negative")
     recipe = classifier.record["dataset"]
     test = generate(DatasetSpec.from_config(recipe | {"splits": {"test": size}}))["test"]
     held_out = set(families) - trained_families(classifier.record)

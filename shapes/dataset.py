@@ -2,7 +2,9 @@
 
 Shapes are the four primitive classes (labels 0-3) and, where the proportions give `other` a
 weight, shapes of negative families labelled `other` (label 4). Without `other` a dataset is what
-it was before negatives existed, byte for byte.
+it was before negatives existed, byte for byte. A recipe may also draw a share of a class from a
+negative family (`variants`): what counts as that class is a labelling convention, and real
+scans label an open-topped pot or mug a cylinder, which the `cup` family makes.
 
 Sample i of a split depends only on (seed, split, i): it can be rendered alone, and a dataset is
 byte-identical whatever the number of worker processes. A dataset folder holds `{split}.npz`
@@ -65,6 +67,9 @@ class DatasetSpec:
     proportions: relative weights of the classes, `other` (the negatives) included; a class left
         out weighs 0.
     negatives: the negative families an `other` shape is drawn from, uniformly.
+    variants: per class, the negative families a share of its shapes is drawn from, labelled as
+        the class ({"cylinder": {"cup": 0.25}}: a quarter of the cylinders are open-topped); a
+        family drawn so is not also one of the negatives.
     randomize: the corruption families drawn into the samples of some splits (shapes.randomize);
         off by default, and where an old record has no such key.
     """
@@ -74,6 +79,7 @@ class DatasetSpec:
     proportions: dict = field(
         default_factory=lambda: {"cube": 8, "cylinder": 8, "cone": 4, "sphere": 6})
     negatives: tuple[str, ...] = DEFAULT_NEGATIVES
+    variants: dict = field(default_factory=dict)
     views: tuple[int, int] = (1, 1)
     rim: RimSpec = field(default_factory=RimSpec)
     primitives: PrimitiveSpec = field(default_factory=PrimitiveSpec)
@@ -92,6 +98,7 @@ class DatasetSpec:
                 raise InputError(f"splits.{split} must be a positive integer, got {size!r}")
         class_weights(self.proportions)
         _check_negatives(self.negatives)
+        _check_variants(self.variants, self.negatives if OTHER in self.classes else ())
         low, high = self.views
         if not 1 <= low <= high:
             raise InputError(f"views must be a range 1 <= low <= high, got {[low, high]}")
@@ -113,6 +120,8 @@ class DatasetSpec:
             if name not in {f.name for f in dataclasses.fields(cls)}:
                 continue
             values[name] = build(nested[name], value, name) if name in nested else value
+        if values.get("variants", {}) is None:  # the config's "none"
+            values["variants"] = {}
         values = {k: tuple(v) if k in ("views", "negatives") and not isinstance(v, str) else v
                   for k, v in values.items()}
         return cls(**values)
@@ -158,6 +167,27 @@ def _check_negatives(negatives):
         raise InputError(f"negatives lists {repeated[0]!r} more than once")
 
 
+def _check_variants(variants: Mapping, negatives):
+    if not isinstance(variants, Mapping):
+        raise InputError(f"variants must map classes to {{family: share}}, got {variants!r}")
+    for name, shares in variants.items():
+        if name not in OPEN_SET_CLASSES[:-1]:
+            raise InputError(f"unknown class {name!r} in variants "
+                             f"(known: {', '.join(OPEN_SET_CLASSES[:-1])})")
+        if not isinstance(shares, Mapping):
+            raise InputError(f"variants.{name} must map families to shares, got {shares!r}")
+        for family, share in shares.items():
+            get_negative(family)
+            if family in negatives:
+                raise InputError(f"variants.{name}.{family}: {family!r} is also one of the "
+                                 "negatives (a shape cannot be both)")
+            if not isinstance(share, int | float) or not 0 < share <= 1:
+                raise InputError(f"variants.{name}.{family} must be a share in (0, 1], "
+                                 f"got {share!r}")
+        if sum(shares.values()) > 1:
+            raise InputError(f"variants.{name}: shares sum to {sum(shares.values()):g} > 1")
+
+
 def class_counts(total: int, proportions: Mapping) -> np.ndarray:
     """Shapes per class for a split of `total`: the proportions rounded by largest remainder."""
     weights = class_weights(proportions)
@@ -186,13 +216,19 @@ def generate_sample(spec: DatasetSpec, split: str, index: int) -> Sample:
 def _render_sample(spec: DatasetSpec, split: str, index: int, label: int) -> Sample:
     rng = np.random.default_rng([spec.seed, SPLITS.index(split), index + 1])
     name = spec.classes[label]
-    if name == OTHER:
-        name = spec.negatives[rng.integers(len(spec.negatives))]
-    if not spec.randomize.applies(split):
-        return render_shape(name, rng, spec)
-    draws = streams(spec.seed, SPLITS.index(split), index)
-    spec = replace(spec, scanner=scanner_for(spec, draws))
-    return randomize(render_shape(name, rng, spec), spec, draws)
+    kind = spec.negatives[rng.integers(len(spec.negatives))] if name == OTHER else name
+    if spec.variants.get(name):  # drawn only for a class with variants: other streams stay
+        families, shares = zip(*spec.variants[name].items(), strict=True)
+        pick = int(np.searchsorted(np.cumsum(shares), rng.random(), side="right"))
+        kind = families[pick] if pick < len(families) else name
+    randomized = spec.randomize.applies(split)
+    if randomized:
+        draws = streams(spec.seed, SPLITS.index(split), index)
+        spec = replace(spec, scanner=scanner_for(spec, draws))
+    sample = render_shape(kind, rng, spec)
+    if name != OTHER and kind != name:
+        sample = replace(sample, primitive=replace(sample.primitive, labelled=name))
+    return randomize(sample, spec, draws) if randomized else sample
 
 
 @dataclass
@@ -361,8 +397,8 @@ def versions(packages=DATA_PACKAGES) -> dict:
 
 def _points_arrays(split: Split, classes: tuple[str, ...]) -> dict:
     """The points file's arrays. dims, rotation and translation place a primitive, or a
-    negative's bounding box in its own frame; with `other`, `family` names each shape's kind (its
-    class for a primitive)."""
+    negative's bounding box in its own frame; with `other` or variants, `family` names each
+    shape's kind (its class for a primitive)."""
     sizes = [len(p) for p in split.points]
     arrays = {
         "points": np.concatenate(split.points).astype(np.float32),
@@ -374,8 +410,9 @@ def _points_arrays(split: Split, classes: tuple[str, ...]) -> dict:
         "rotation": np.stack([p.rotation for p in split.primitives]),
         "translation": np.stack([p.translation for p in split.primitives]),
     }
-    if OTHER in classes:
-        arrays["family"] = np.array([p.kind for p in split.primitives])
+    kinds = [p.kind for p in split.primitives]
+    if OTHER in classes or kinds != [classes[label] for label in split.labels]:
+        arrays["family"] = np.array(kinds)
     return arrays
 
 

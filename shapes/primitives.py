@@ -1,8 +1,9 @@
 """Shapes placed in the world: the ranges they are drawn from, a resting pose on the floor.
 
 A `Primitive` is one of the four classes, a `Negative` a shape of a negative family (labelled
-`other`). What differs between kinds of shape (mesh, dimensions, surface distance, ...) is in
-`shapes.kinds`; see there for the local frame and `dims`. The world frame has the floor at
+`other`, or the class a recipe draws the family as: `shapes.dataset.DatasetSpec.variants`). What
+differs between kinds of shape (mesh, dimensions, surface distance, ...) is in `shapes.kinds`;
+see there for the local frame and `dims`. The world frame has the floor at
 z = 0 with z up; every sampled shape rests on the floor, centred above the origin.
 """
 
@@ -17,6 +18,7 @@ from shapes.kinds import (
     KINDS,
     NEGATIVES,
     OPEN_SET_CLASSES,
+    OTHER,
     Kind,
     NegativeKind,
     ShapeKind,
@@ -112,7 +114,9 @@ def sample_primitive(kind: str, rng: np.random.Generator, spec: PrimitiveSpec) -
 @dataclass(frozen=True)
 class Negative:
     """A shape of a negative family placed in the world: its own mesh in its local frame (centred
-    on its bounding box, `dims` the box's extents); world = rotation @ local + translation."""
+    on its bounding box, `dims` the box's extents); world = rotation @ local + translation.
+    `labelled`: the class it counts as, `other` unless a recipe draws the family as one of the
+    four."""
 
     kind: str
     vertices: np.ndarray
@@ -120,6 +124,7 @@ class Negative:
     dims: np.ndarray
     rotation: np.ndarray
     translation: np.ndarray
+    labelled: str = OTHER
 
     @property
     def shape(self) -> NegativeKind:
@@ -127,7 +132,7 @@ class Negative:
 
     @property
     def label(self) -> int:
-        return OPEN_SET_CLASSES.index(self.shape.label)
+        return OPEN_SET_CLASSES.index(self.labelled)
 
     def mesh(self) -> tuple[np.ndarray, np.ndarray]:
         """World-frame triangle mesh: float32 vertices (V x 3), uint32 triangles (T x 3)."""

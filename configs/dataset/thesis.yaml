@@ -16,6 +16,10 @@ splits:
 # all but glued, sliced and shell (shapes.kinds.DEFAULT_NEGATIVES says why).
 negatives: [torus, bowl, cup, l_bracket, t_bracket, wedge, pyramid, tetrahedron, blob, fragment,
             box_cylinder, sphere_pair, tray, tube, star_prism, dumbbell]
+# Per class, negative families a share of its shapes is drawn from, labelled as the class (a
+# labelling convention: {cylinder: {cup: 0.25}} counts open-topped pots and mugs as cylinders, as
+# ../shared/real's labels do); a family drawn so is not one of the negatives. None by default.
+variants: null
 views: [1, 1]       # views merged per shape, drawn from this range (the thesis merges 4-7)
 rim:                # floor left around the base, as a real segmentation leaves it
   probability: 0.5

@@ -4,7 +4,13 @@ import numpy as np
 import pytest
 
 from benchmarks.open_set import summary_line, table
-from evaluation.open_set import default_scores, measure, negative_grids, trained_families
+from evaluation.open_set import (
+    default_scores,
+    measure,
+    negative_grids,
+    trained_families,
+    variant_families,
+)
 from model.inference import Classifier
 from shapes.dataset import DatasetSpec
 from tests.helpers import run_module
@@ -17,6 +23,14 @@ def test_families_trained_on_come_from_the_recipe():
     # An ensemble's members are trained on the four; its gate, on the negatives it names.
     gated = {"dataset": {"proportions": {"cube": 1}}, "gate": record}
     assert trained_families(gated) == {"torus", "bowl"}
+
+
+def test_a_family_a_recipe_draws_as_a_class_is_none_of_its_negatives():
+    assert variant_families({"dataset": {"variants": None}}) == set()
+    gate = {"dataset": {"proportions": {"cube": 1, "other": 1}, "negatives": ["torus"],
+                        "variants": {"cylinder": {"cup": 0.25}, "cube": {"tray": 0.1}}}}
+    assert variant_families({"dataset": {"proportions": {"cube": 1}}, "gate": gate}) == {
+        "cup", "tray"}
 
 
 def test_each_familys_shapes_come_from_a_stream_of_their_own():

@@ -1,5 +1,7 @@
 """Every negative family, walked through the registry (a new family is covered here without new
-test code), and datasets with the class `other`."""
+test code), datasets with the class `other`, and classes drawn in part from a family."""
+
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -244,6 +246,41 @@ def test_negatives_come_only_with_other():
     ({"proportions": {"others": 1}}, "unknown class 'others'"),
 ])
 def test_bad_negatives_are_named_in_one_line(config, message):
+    with pytest.raises(InputError, match=message) as error:
+        DatasetSpec.from_config(config)
+    assert "\n" not in str(error.value)
+
+
+def test_a_class_can_draw_a_share_of_its_shapes_from_a_family(tmp_path):
+    """Open-topped cups counted as cylinders (real scans label pots and mugs so): drawn in about
+    their share of the cylinders, labelled cylinder, named in the points file; the other classes'
+    shapes are what they were without the variant."""
+    plain = DatasetSpec(seed=3, splits={"train": 40}, proportions={"cube": 1, "cylinder": 3})
+    spec = replace(plain, variants={"cylinder": {"cup": 0.5}})
+    split = write_dataset(spec, tmp_path, fmt="both", workers=1)["train"]
+    before = generate(plain, workers=1)["train"]
+    kinds = np.array([p.kind for p in split.primitives])
+    cylinders = split.labels == 1
+    assert set(kinds[cylinders]) == {"cylinder", "cup"}
+    assert 0.3 <= np.mean(kinds[cylinders] == "cup") <= 0.7
+    assert (split.labels == before.labels).all()
+    assert (split.voxels[~cylinders] == before.voxels[~cylinders]).all()
+    with np.load(tmp_path / "train_points.npz", allow_pickle=False) as data:
+        assert (data["family"] == kinds).all() and tuple(data["classes"]) == CLASSES
+    assert DatasetSpec.from_config(
+        yaml.safe_load((tmp_path / "dataset.yaml").read_text())) == spec
+
+
+@pytest.mark.parametrize(("config", "message"), [
+    ({"variants": {"cyl": {"cup": 0.2}}}, "unknown class 'cyl' in variants"),
+    ({"variants": {"cylinder": {"mug": 0.2}}}, "unknown negative family 'mug'"),
+    ({"variants": {"cylinder": {"cup": 1.5}}}, r"cylinder.cup must be a share in \(0, 1\]"),
+    ({"variants": {"cylinder": {"cup": 0.6, "tube": 0.6}}}, "shares sum to 1.2 > 1"),
+    ({"variants": {"cylinder": 0.3}}, "variants.cylinder must map families to shares"),
+    ({"variants": {"cylinder": {"cup": 0.2}}, "proportions": {"cube": 1, "other": 1},
+      "negatives": ["cup", "bowl"]}, "'cup' is also one of the negatives"),
+])
+def test_bad_variants_are_named_in_one_line(config, message):
     with pytest.raises(InputError, match=message) as error:
         DatasetSpec.from_config(config)
     assert "\n" not in str(error.value)
