@@ -29,7 +29,14 @@ from model.inference import predict, versions
 from model.metrics import score
 from shapes import CLASSES, InputError
 from shapes.atomic import held_alone, replace_folder, write_json
-from shapes.dataset import SPLITS, DatasetSpec, load_points, load_split, write_dataset
+from shapes.dataset import (
+    SPLITS,
+    DatasetSpec,
+    generator_source,
+    load_points,
+    load_split,
+    write_dataset,
+)
 from shapes.kinds import OPEN_SET_CLASSES
 from shapes.pointsets import split_point_sets
 from shapes.voxelize import VoxelSpec
@@ -57,7 +64,8 @@ EPOCH_TAGS = {"train_loss": "train/loss_epoch", "train_accuracy": "train/accurac
 
 def load_data(config: Mapping) -> tuple[dict, Path, tuple[str, ...]]:
     """{split: (inputs, labels)} from config.data.dir, or from the dataset the config describes
-    (generated once into config.data.cache, keyed by its content), its folder and class names:
+    (generated once into config.data.cache, keyed by its content and the generator's code), its
+    folder and class names:
     the four primitives, and `other` when the dataset has negative shapes. The inputs are
     occupancy grids, or point sets (shapes.pointsets) for a model that reads points."""
     data, count = config["data"], point_count(config["model"])
@@ -65,7 +73,8 @@ def load_data(config: Mapping) -> tuple[dict, Path, tuple[str, ...]]:
         folder = Path(data["dir"])
     else:
         spec = DatasetSpec.from_config(config)
-        key = hashlib.sha256(yaml.safe_dump(spec.to_config()).encode()).hexdigest()[:16]
+        key = hashlib.sha256((yaml.safe_dump(spec.to_config()) + generator_source()).encode()
+                             ).hexdigest()[:16]
         # Point models get a folder of their own (with voxels too), so a sweep's jobs never
         # rewrite a folder another job reads.
         folder = Path(data["cache"]) / (f"{key}-points" if count else key)

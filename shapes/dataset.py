@@ -14,6 +14,8 @@ points before voxelization), and `dataset.yaml`, written last: a folder without 
 
 import contextlib
 import dataclasses
+import functools
+import hashlib
 import os
 import platform
 import time
@@ -383,6 +385,18 @@ def load_points(folder, split: str) -> tuple[np.ndarray, np.ndarray, np.ndarray,
 
 
 DATA_PACKAGES = ("numpy", "scipy", "open3d-cpu", "open3d")
+
+
+@functools.cache
+def generator_source() -> str:
+    """A digest of the generator's code (every module of the `shapes` package): a cached dataset
+    is keyed by its recipe and this, so that a change to how shapes are drawn is not read from
+    a dataset the old code made."""
+    digest = hashlib.sha256()
+    package = Path(__file__).parent
+    for path in sorted(package.rglob("*.py")):
+        digest.update(str(path.relative_to(package)).encode() + b"\0" + path.read_bytes())
+    return digest.hexdigest()
 
 
 def versions(packages=DATA_PACKAGES) -> dict:

@@ -350,3 +350,12 @@ def test_bad_training_settings_are_named_before_anything_is_written(smoke_run, t
     with pytest.raises(InputError, match=f"^{message}"):
         train_and_evaluate(config, tmp_path / "run")
     assert not (tmp_path / "run").exists()
+
+
+def test_a_cached_dataset_is_made_again_when_the_generator_changes(tmp_path, monkeypatch):
+    config = smoke_config(tmp_path, "splits.train=8", "splits.val=4", "splits.test=4")
+    _, first, _ = training.load_data(config)
+    assert training.load_data(config)[1] == first  # read back, not made again
+    monkeypatch.setattr(training, "generator_source", lambda: "the generator, edited")
+    _, second, _ = training.load_data(config)
+    assert second != first and (second / "dataset.yaml").is_file()
