@@ -65,9 +65,9 @@ EPOCH_TAGS = {"train_loss": "train/loss_epoch", "train_accuracy": "train/accurac
 def load_data(config: Mapping) -> tuple[dict, Path, tuple[str, ...]]:
     """{split: (inputs, labels)} from config.data.dir, or from the dataset the config describes
     (generated once into config.data.cache, keyed by its content and the generator's code), its
-    folder and class names:
-    the four primitives, and `other` when the dataset has negative shapes. The inputs are
-    occupancy grids, or point sets (shapes.pointsets) for a model that reads points."""
+    folder and class names: the four primitives, and `other` when the dataset has negative
+    shapes. The inputs are occupancy grids, or point sets (shapes.pointsets) for a model that
+    reads points."""
     data, count = config["data"], point_count(config["model"])
     if data.get("dir"):
         folder = Path(data["dir"])

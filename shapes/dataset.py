@@ -183,7 +183,7 @@ def _check_variants(variants: Mapping, negatives):
             if family in negatives:
                 raise InputError(f"variants.{name}.{family}: {family!r} is also one of the "
                                  "negatives (a shape cannot be both)")
-            if not isinstance(share, int | float) or not 0 < share <= 1:
+            if isinstance(share, bool) or not isinstance(share, int | float) or not 0 < share <= 1:
                 raise InputError(f"variants.{name}.{family} must be a share in (0, 1], "
                                  f"got {share!r}")
         if sum(shares.values()) > 1:

@@ -276,6 +276,7 @@ def test_a_class_can_draw_a_share_of_its_shapes_from_a_family(tmp_path):
     ({"variants": {"cylinder": {"mug": 0.2}}}, "unknown negative family 'mug'"),
     ({"variants": {"cylinder": {"cup": 1.5}}}, r"cylinder.cup must be a share in \(0, 1\]"),
     ({"variants": {"cylinder": {"cup": 0.6, "tube": 0.6}}}, "shares sum to 1.2 > 1"),
+    ({"variants": {"cylinder": {"cup": True}}}, r"cylinder.cup must be a share in \(0, 1\]"),
     ({"variants": {"cylinder": 0.3}}, "variants.cylinder must map families to shares"),
     ({"variants": {"cylinder": {"cup": 0.2}}, "proportions": {"cube": 1, "other": 1},
       "negatives": ["cup", "bowl"]}, "'cup' is also one of the negatives"),
