@@ -475,11 +475,12 @@ def fit_rejectors(checkpoint, scores, target: float = 0.05, size: int = 400,
 
     train = known("train") if on_train else None
     val, _ = known("val")
+    fitted = (Gaussians.fit(train[0].features, train[1])
+              if any("mahalanobis" in parts[s] for s in scores) else None)
     rejectors = {}
     for score in scores:
-        gaussians = references = None
-        if "mahalanobis" in parts[score]:
-            gaussians = Gaussians.fit(train[0].features, train[1])
+        gaussians = fitted if "mahalanobis" in parts[score] else None
+        references = None
         if needs_references(score):
             logits, features, members, gate, fits = train[0]
             references = References.fit(
