@@ -28,10 +28,11 @@ def test_every_model_maps_grids_to_logits_and_learns(name):
     model = build_model({"name": name}, grid=30, num_classes=4, rngs=rngs)
     voxels = jnp.asarray(np.random.default_rng(0).random((4, 30, 30, 30)) < 0.05, jnp.uint8)
     model.eval()
-    logits = model(voxels)
+    # Jitted as training runs them (op by op, a ResNet's forward and backward take twice as long).
+    logits = nnx.jit(lambda m: m(voxels))(model)
     assert logits.shape == (4, 4) and jnp.isfinite(logits).all()
     model.train()
-    grads = nnx.grad(lambda m: m(voxels).sum())(model)
+    grads = nnx.jit(nnx.grad(lambda m: m(voxels).sum()))(model)
     norms = [float(jnp.abs(g).sum()) for g in jax.tree.leaves(grads)]
     assert all(np.isfinite(norms)) and sum(n > 0 for n in norms) > len(norms) // 2
 
