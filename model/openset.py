@@ -45,7 +45,6 @@ from pathlib import Path
 
 import numpy as np
 from scipy.special import logsumexp, softmax
-from scipy.stats import rankdata
 
 from model.metrics import log_probabilities
 from shapes import InputError
@@ -315,9 +314,10 @@ def auroc(in_scores, out_scores) -> float:
     counted half (the Mann-Whitney U statistic over the pairs)."""
     in_scores = _scores(in_scores, "in-distribution scores")
     out_scores = _scores(out_scores, "out-of-distribution scores")
-    ranks = rankdata(np.concatenate([in_scores, out_scores]))[:len(in_scores)]
-    pairs_won = ranks.sum() - len(in_scores) * (len(in_scores) + 1) / 2
-    return float(pairs_won / (len(in_scores) * len(out_scores)))
+    out_sorted = np.sort(out_scores)
+    below = np.searchsorted(out_sorted, in_scores, side="left")
+    tied = np.searchsorted(out_sorted, in_scores, side="right") - below
+    return float((below.sum() + tied.sum() / 2) / (len(in_scores) * len(out_scores)))
 
 
 def rejection_at(in_scores, out_scores, false_rejection: float = 0.05) -> float:
