@@ -49,8 +49,8 @@ TRAIN_KEYS = ("epochs", "batch_size", "eval_batch_size", "target_accuracy", "res
 OPTIM_KEYS = ("name", "learning_rate", "b1", "b2", "weight_decay", "schedule", "warmup_epochs",
               "momentum")
 # What a numeric setting must be: a test of its value and the words for it.
-TRAIN_BOUNDS = {"epochs": (lambda v: v >= 1 and v.is_integer(), "an integer >= 1"),
-                "log_every": (lambda v: v >= 1 and v.is_integer(), "an integer >= 1"),
+WHOLE = (lambda v: v >= 1 and v.is_integer(), "an integer >= 1")
+TRAIN_BOUNDS = {"epochs": WHOLE, "log_every": WHOLE, "batch_size": WHOLE, "eval_batch_size": WHOLE,
                 "target_accuracy": (lambda v: 0 < v <= 1, "in (0, 1] or null")}
 OPTIM_BOUNDS = {"learning_rate": (lambda v: v > 0, "a number > 0"),
                 "weight_decay": (lambda v: v >= 0, "a number >= 0"),

@@ -23,8 +23,10 @@ def build(kind, values, group: str):
     try:
         return kind(**{k: tuple(v) if k in tuples and isinstance(v, list) else v
                        for k, v in values.items()})
-    except InputError as error:
-        raise InputError(f"{group}.{error}") from None
+    except InputError as error:  # the kind's own message may name its group already
+        message = str(error)
+        raise InputError(message if message.startswith(f"{group}.") else f"{group}.{message}"
+                         ) from None
 
 
 def plain(config):

@@ -155,6 +155,8 @@ def test_bad_runs_are_named_and_leave_the_run_folder_alone(tmp_path):
     with pytest.raises(InputError, match=r"holds model .*thesis.*the config asks for .*voxnet"):
         train_and_evaluate(smoke_config(tmp_path, "train.resume=true", "model=voxnet"),
                            tmp_path / "run")
+    with pytest.raises(InputError, match=r"train.batch_size=abc must be an integer >= 1"):
+        train_and_evaluate(smoke_config(tmp_path, "train.batch_size=abc"), tmp_path / "run")
     with pytest.raises(InputError, match=r"train.batch_size=100 is larger than the training"):
         train_and_evaluate(smoke_config(tmp_path, "train.batch_size=100"), tmp_path / "run")
     assert sorted(p.name for p in (tmp_path / "run").rglob("*")) == before

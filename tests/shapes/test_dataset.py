@@ -201,7 +201,9 @@ def test_load_split_checks_what_it_reads(small_spec, tmp_path):
     ({"proportions": {"cube": 0, "cylinder": 0, "cone": 0, "sphere": 0}}, "all zero"),
     ({"splits": {"train": 0}}, "splits.train must be a positive integer"),
     ({"splits": {"holdout": 5}}, "unknown split 'holdout'"),
-    ({"voxel": {"size": 6}}, "voxel.size must be an integer >= 8"),
+    ({"voxel": {"size": 6}}, "^voxel.size must be an integer >= 8"),  # named once
+    ({"scanner": {"dropout": 2}}, r"^scanner.dropout must be in \[0, 1\)"),
+    ({"rim": {"probability": 2}}, r"^rim.probability must be in \[0, 1\]"),
     ({"voxel": {"resolution": 6}}, "unknown key voxel.resolution"),
     ({"seed": -1}, "seed must be a non-negative integer"),
     ({"views": [0, 2]}, "views must be a range"),
