@@ -155,8 +155,6 @@ def test_bad_runs_are_named_and_leave_the_run_folder_alone(tmp_path):
     with pytest.raises(InputError, match=r"holds model .*thesis.*the config asks for .*voxnet"):
         train_and_evaluate(smoke_config(tmp_path, "train.resume=true", "model=voxnet"),
                            tmp_path / "run")
-    with pytest.raises(InputError, match=r"train.batch_size=abc must be an integer >= 1"):
-        train_and_evaluate(smoke_config(tmp_path, "train.batch_size=abc"), tmp_path / "run")
     with pytest.raises(InputError, match=r"train.batch_size=100 is larger than the training"):
         train_and_evaluate(smoke_config(tmp_path, "train.batch_size=100"), tmp_path / "run")
     assert sorted(p.name for p in (tmp_path / "run").rglob("*")) == before
@@ -334,8 +332,9 @@ def test_a_non_finite_training_loss_stops_the_run(smoke_run, tmp_path, monkeypat
     ("train.log_every=0", r"train.log_every=0 must be an integer >= 1"),
     ("train.target_accuracy=0", r"train.target_accuracy=0 must be in \(0, 1\] or null"),
     ("train.target_accuracy=1.5", r"train.target_accuracy=1.5 must be in \(0, 1\] or null"),
-    ("train.batch_size=0", r"train.batch_size=0 must be a positive multiple"),
-    ("train.eval_batch_size=-16", r"train.eval_batch_size=-16 must be a positive multiple"),
+    ("train.batch_size=0", r"train.batch_size=0 must be an integer >= 1"),
+    ("train.batch_size=abc", r"train.batch_size=abc must be an integer >= 1"),
+    ("train.eval_batch_size=-16", r"train.eval_batch_size=-16 must be an integer >= 1"),
     ("optim.weight_decay=-0.1", r"optim.weight_decay=-0.1 must be a number >= 0"),
     ("optim.b1=1", r"optim.b1=1 must be in \[0, 1\)"),
     ("optim.b2=-0.5", r"optim.b2=-0.5 must be in \[0, 1\)"),
