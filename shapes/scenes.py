@@ -50,11 +50,11 @@ TRIES = 40  # draws of an object's dims and spot before its pose (or the scene) 
 def _check_weights(poses: dict):
     unknown = set(poses) - set(POSES)
     if unknown:
-        raise InputError(f"unknown pose {sorted(unknown)[0]!r} in scene poses "
+        raise InputError(f"unknown pose {sorted(unknown)[0]!r} in poses "
                          f"(known: {', '.join(POSES)})")
     weights = list(poses.values())
     if any(not w >= 0 for w in weights) or sum(weights) <= 0:
-        raise InputError("scene poses weights must be >= 0 and not all zero")
+        raise InputError("poses weights must be >= 0 and not all zero")
 
 
 @dataclass(frozen=True)
@@ -94,32 +94,36 @@ class SceneSpec:
         distance=(0.8, 1.2), elevation=(35.0, 70.0), max_rays_across=1000))
 
     def __post_init__(self):
-        objects = (self.objects, self.objects) if isinstance(self.objects, int) else self.objects
-        object.__setattr__(self, "objects", tuple(objects))
-        if len(self.objects) != 2 or not 1 <= self.objects[0] <= self.objects[1]:
-            raise InputError(f"scene objects must be a count >= 1 or a range 1 <= low <= high, "
-                             f"got {objects!r}")
+        given = self.objects
+        objects = (given, given) if isinstance(given, int) else given
+        object.__setattr__(self, "objects", tuple(objects) if isinstance(objects, tuple | list)
+                           else objects)
+        if (not isinstance(self.objects, tuple) or len(self.objects) != 2
+                or not all(isinstance(n, int) and not isinstance(n, bool) for n in self.objects)
+                or not 1 <= self.objects[0] <= self.objects[1]):
+            raise InputError(f"objects must be a count >= 1 or a range 1 <= low <= high, "
+                             f"got {given!r}")
         if not self.classes or not set(self.classes) <= set(CLASSES):
-            raise InputError(f"scene classes must be some of {', '.join(CLASSES)}, "
+            raise InputError(f"classes must be some of {', '.join(CLASSES)}, "
                              f"got {self.classes!r}")
         if not self.area > 0 or not self.bumps >= 0 or not self.table_margin >= 0:
-            raise InputError(f"scene area must be > 0, bumps and table_margin >= 0, got "
+            raise InputError(f"area must be > 0, bumps and table_margin >= 0, got "
                              f"{self.area}, {self.bumps}, {self.table_margin}")
         if not isinstance(self.views, int) or self.views < 1:
-            raise InputError(f"scene views must be an integer >= 1, got {self.views!r}")
+            raise InputError(f"views must be an integer >= 1, got {self.views!r}")
         _check_weights(self.poses)
         if not 0 <= self.touching <= 1:
-            raise InputError(f"scene touching must be a probability in [0, 1], "
+            raise InputError(f"touching must be a probability in [0, 1], "
                              f"got {self.touching}")
         low, high = self.contact_gap
         if not 0 <= low <= high or not self.clearance >= 0:
-            raise InputError(f"scene contact_gap must be a range 0 <= low <= high and clearance "
+            raise InputError(f"contact_gap must be a range 0 <= low <= high and clearance "
                              f">= 0, got {[low, high]}, {self.clearance}")
         low, high = self.lean_deg
         if not 0 < low <= high < 90:
-            raise InputError(f"scene lean_deg must be a range in (0, 90), got {[low, high]}")
+            raise InputError(f"lean_deg must be a range in (0, 90), got {[low, high]}")
         if isinstance(self.noise_models, str) or not set(self.noise_models) <= set(NOISE_MODELS):
-            raise InputError(f"scene noise_models must be a list of {', '.join(NOISE_MODELS)}, "
+            raise InputError(f"noise_models must be a list of {', '.join(NOISE_MODELS)}, "
                              f"got {self.noise_models!r}")
 
 

@@ -139,16 +139,18 @@ def test_the_spec_fixes_counts_poses_and_views():
 
 
 @pytest.mark.parametrize(("change", "message"), [
-    ({"objects": 0}, "scene objects must be"),
-    ({"objects": (4, 2)}, "scene objects must be"),
-    ({"classes": ("pyramid",)}, "scene classes must be some of"),
-    ({"views": 0}, "scene views must be an integer >= 1"),
+    ({"objects": 0}, "^objects must be"),
+    ({"objects": (4, 2)}, "^objects must be"),
+    ({"objects": "ab"}, "^objects must be .*got 'ab'"),
+    ({"objects": (1.5, 3)}, "^objects must be"),
+    ({"classes": ("pyramid",)}, "^classes must be some of"),
+    ({"views": 0}, "^views must be an integer >= 1"),
     ({"poses": {"upside_down": 1.0}}, "unknown pose 'upside_down'"),
-    ({"poses": {"standing": 0.0}}, "weights must be >= 0 and not all zero"),
-    ({"touching": 1.5}, "scene touching must be a probability"),
-    ({"contact_gap": (0.003, 0.001)}, "scene contact_gap must be a range"),
-    ({"lean_deg": (10.0, 95.0)}, "scene lean_deg must be a range"),
-    ({"noise_models": ("sonar",)}, "scene noise_models must be a list of"),
+    ({"poses": {"standing": 0.0}}, "^poses weights must be >= 0 and not all zero"),
+    ({"touching": 1.5}, "^touching must be a probability"),
+    ({"contact_gap": (0.003, 0.001)}, "^contact_gap must be a range"),
+    ({"lean_deg": (10.0, 95.0)}, "^lean_deg must be a range"),
+    ({"noise_models": ("sonar",)}, "^noise_models must be a list of"),
 ])
 def test_a_bad_spec_is_refused_in_one_line(change, message):
     with pytest.raises(InputError, match=message) as error:
