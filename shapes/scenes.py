@@ -50,7 +50,7 @@ TRIES = 40  # draws of an object's dims and spot before its pose (or the scene) 
 def _check_weights(poses: dict):
     unknown = set(poses) - set(POSES)
     if unknown:
-        raise InputError(f"unknown pose {sorted(unknown)[0]!r} in poses "
+        raise InputError(f"poses has an unknown pose {sorted(unknown)[0]!r} "
                          f"(known: {', '.join(POSES)})")
     weights = list(poses.values())
     if any(not w >= 0 for w in weights) or sum(weights) <= 0:

@@ -145,7 +145,7 @@ def test_the_spec_fixes_counts_poses_and_views():
     ({"objects": (1.5, 3)}, "^objects must be"),
     ({"classes": ("pyramid",)}, "^classes must be some of"),
     ({"views": 0}, "^views must be an integer >= 1"),
-    ({"poses": {"upside_down": 1.0}}, "unknown pose 'upside_down'"),
+    ({"poses": {"upside_down": 1.0}}, "^poses has an unknown pose 'upside_down'"),
     ({"poses": {"standing": 0.0}}, "^poses weights must be >= 0 and not all zero"),
     ({"touching": 1.5}, "^touching must be a probability"),
     ({"contact_gap": (0.003, 0.001)}, "^contact_gap must be a range"),
