@@ -34,6 +34,7 @@ from graspsim.picture import picture
 from graspsim.proposals import oracle_grasp, random_antipodal, recovery_grasp
 from graspsim.trial import REASONS, TrialSpec, run_trial
 from model.figures import pyplot, save_figure
+from pipeline import checks
 from pipeline.classify import load_classifier
 from pipeline.grasping import Grasp
 from pipeline.io import Cloud
@@ -214,8 +215,8 @@ def write_strip(path: Path, trials: list, columns: int = 4) -> None:
 def run_benchmark(config: DictConfig, trial: TrialSpec) -> tuple[list[dict], list]:
     spec = PipelineSpec.from_config(config)
     tabletop = build(SceneSpec, config.tabletop, "tabletop")
-    if config.scenes < 1:
-        raise InputError(f"scenes must be >= 1, got {config.scenes}")
+    checks.count("scenes", config.scenes)
+    checks.count("seed", config.seed, least=0)
     classifier = load_classifier(config.checkpoint, config.rejector, config.symmetric)
     rows, shown = [], []
     for number in range(config.scenes):

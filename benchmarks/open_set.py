@@ -26,6 +26,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from evaluation.open_set import default_scores, measure, real_other_grids
 from model.inference import Classifier
+from pipeline import checks
 from shapes import InputError
 from shapes.atomic import atomic_path, write_json
 
@@ -74,6 +75,7 @@ def main(config: DictConfig) -> None:
         for name in ("size", "per_family"):
             if not isinstance(config[name], int) or config[name] < 2:
                 raise InputError(f"{name} must be an integer >= 2, got {config[name]!r}")
+        checks.count("seed", config.seed, least=0)
         if not isinstance(config.clean, bool):
             raise InputError(f"clean must be true or false, got {config.clean!r}")
         classifier = Classifier(config.checkpoint, rejector=None, symmetric=config.symmetric)

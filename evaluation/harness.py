@@ -29,6 +29,7 @@ from evaluation.metrics import (
     summary,
 )
 from model.inference import calibrate, recipe_split, versions
+from pipeline import checks
 from pipeline.classify import classify_object, load_classifier, up_frame
 from pipeline.io import Cloud, read_cloud
 from pipeline.scene import PipelineSpec, SegmentedScene, downsample, process_segmented, segment
@@ -258,6 +259,8 @@ def synthetic_scenes(count: int, seed: int, spec: PipelineSpec) -> list[Labelled
 def evaluate(config, run: Path) -> dict:
     """What `configs/evaluate.yaml` asks for: the metrics, the report written into `run`."""
     spec = PipelineSpec.from_config(config)
+    for name, least in (("test_size", 1), ("scenes", 0), ("seed", 0)):
+        checks.count(f"synthetic.{name}", config.synthetic[name], least)
     classifier = load_classifier(config.checkpoint, config.rejector, config.symmetric)
     metrics = {"checkpoint": str(config.checkpoint), "versions": versions(),
                "seed": config.synthetic.seed}

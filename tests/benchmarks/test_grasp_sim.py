@@ -101,10 +101,11 @@ def test_the_config_is_the_trial_and_tabletop_defaults_and_takes_their_overrides
 
 @pytest.mark.parametrize(("override", "message"), [
     ("trial.friction=-1", "error: trial.friction must be > 0, got -1"),
+    ("seed=-1", "error: seed must be >= 0, got -1"),
     ("tabletop.objects=0", "error: tabletop.objects must be a count >= 1 or a range "
                            "1 <= low <= high, got 0"),
 ])
-def test_a_bad_trial_or_tabletop_value_is_one_line(tmp_path, override, message):
+def test_a_bad_seed_trial_or_tabletop_value_is_one_line(tmp_path, override, message):
     done = run_module("benchmarks.grasp_sim", "scenes=1", override,
                       f"hydra.run.dir={tmp_path}", cwd=tmp_path)
     assert done.returncode == 1

@@ -75,6 +75,7 @@ def test_every_family_is_measured_against_the_four_classes():
 @pytest.mark.parametrize(("setting", "message"), [
     ("clean=maybe", "clean must be true or false, got 'maybe'"),
     ("size=1", "size must be an integer >= 2, got 1"),
+    ("seed=abc", "seed must be an integer, got 'abc'"),
     ("scores=[not_other+entropy]", "unknown score 'entropy'"),
 ])
 def test_bad_settings_stop_with_one_line(tmp_path, setting, message):

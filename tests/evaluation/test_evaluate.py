@@ -63,6 +63,12 @@ def test_bad_arguments_get_one_line_errors(tmp_path):
         result.stderr
     result, _ = _evaluate(tmp_path, "+scene.typo=1", "calibrate=false")
     assert result.returncode == 1 and "unknown key scene.typo" in result.stderr
+    result, _ = _evaluate(tmp_path, "synthetic.seed=-1")
+    assert result.returncode == 1 and result.stderr.strip().splitlines() == [
+        "error: synthetic.seed must be >= 0, got -1"]
+    result, _ = _evaluate(tmp_path, "synthetic.scenes=abc")
+    assert result.returncode == 1 and result.stderr.strip().splitlines() == [
+        "error: synthetic.scenes must be an integer, got 'abc'"]
 
 
 def test_metrics_are_strict_json_when_there_is_nothing_to_score(tmp_path):
