@@ -217,6 +217,7 @@ def run_benchmark(config: DictConfig, trial: TrialSpec) -> tuple[list[dict], lis
     tabletop = build(SceneSpec, config.tabletop, "tabletop")
     checks.count("scenes", config.scenes)
     checks.count("seed", config.seed, least=0)
+    checks.count("pictures", config.pictures, least=0)
     classifier = load_classifier(config.checkpoint, config.rejector, config.symmetric)
     rows, shown = [], []
     for number in range(config.scenes):

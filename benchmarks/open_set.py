@@ -76,6 +76,10 @@ def main(config: DictConfig) -> None:
             if not isinstance(config[name], int) or config[name] < 2:
                 raise InputError(f"{name} must be an integer >= 2, got {config[name]!r}")
         checks.count("seed", config.seed, least=0)
+        checks.number("target", config.target)
+        if not 0 < config.target < 1:
+            raise InputError(f"target must be a false-rejection rate in (0, 1), "
+                             f"got {config.target}")
         if not isinstance(config.clean, bool):
             raise InputError(f"clean must be true or false, got {config.clean!r}")
         classifier = Classifier(config.checkpoint, rejector=None, symmetric=config.symmetric)

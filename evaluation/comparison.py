@@ -19,7 +19,7 @@ import yaml
 from jax.tree_util import tree_leaves as jax_leaves
 
 from evaluation import open_set, report, robustness
-from evaluation.harness import SceneCache, classify_objects, config_paths, progress
+from evaluation.harness import SceneCache, check_settings, classify_objects, config_paths, progress
 from evaluation.labels import OTHER, read_manifest
 from evaluation.metrics import per_class, summary
 from model.inference import Classifier, recipe_split
@@ -222,6 +222,7 @@ def compare(config, run: Path) -> list[dict]:
     """A sweep's runs side by side, each finished one also measured as `config.study` asks (real
     objects with real=, the corruption suite, open-set AUROC), the baselines that do not train
     beside them; writes comparison.csv/.md, a summary per swept key, figures and report.md."""
+    check_settings(config)
     rows = sweep_runs(config.sweep)
     keys = varying_keys(rows)
     earlier, earlier_keys = earlier_rows(config.earlier) if config.get("earlier") else ([], [])

@@ -256,11 +256,24 @@ def synthetic_scenes(count: int, seed: int, spec: PipelineSpec) -> list[Labelled
     return scenes
 
 
-def evaluate(config, run: Path) -> dict:
-    """What `configs/evaluate.yaml` asks for: the metrics, the report written into `run`."""
-    spec = PipelineSpec.from_config(config)
+def check_settings(config) -> None:
+    """`configs/evaluate.yaml`'s own values (the pipeline's are PipelineSpec's): a bad one fails
+    before any work."""
+    checks.flag("calibrate", config.calibrate)
+    checks.count("calibration_size", config.calibration_size)
+    checks.count("wrong_examples", config.wrong_examples, least=0)
+    checks.number("camera_pitch_deg", config.camera_pitch_deg)
+    if not 0 <= config.camera_pitch_deg <= 90:
+        raise InputError(f"camera_pitch_deg must lie in [0, 90] degrees, "
+                         f"got {config.camera_pitch_deg}")
     for name, least in (("test_size", 1), ("scenes", 0), ("seed", 0)):
         checks.count(f"synthetic.{name}", config.synthetic[name], least)
+
+
+def evaluate(config, run: Path) -> dict:
+    """What `configs/evaluate.yaml` asks for: the metrics, the report written into `run`."""
+    check_settings(config)
+    spec = PipelineSpec.from_config(config)
     classifier = load_classifier(config.checkpoint, config.rejector, config.symmetric)
     metrics = {"checkpoint": str(config.checkpoint), "versions": versions(),
                "seed": config.synthetic.seed}
