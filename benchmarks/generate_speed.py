@@ -15,6 +15,9 @@ import time
 
 import yaml
 
+from pipeline import checks
+from shapes import InputError
+
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
@@ -23,14 +26,22 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=0, help="0: one per core")
     parser.add_argument("overrides", nargs="*", help="Hydra overrides for shapes.generate")
     args = parser.parse_args()
+    try:
+        checks.count("--repeat", args.repeat)
+        checks.count("--workers", args.workers, least=0)
+    except InputError as error:
+        sys.exit(f"error: {error}")
     walls = []
     for run in range(args.repeat):
         with tempfile.TemporaryDirectory() as out:
             started = time.perf_counter()
-            subprocess.run([sys.executable, "-m", "shapes.generate", f"out={out}",
-                            f"workers={args.workers}", *args.overrides],
-                           check=True, stdout=subprocess.DEVNULL)
+            done = subprocess.run([sys.executable, "-m", "shapes.generate", f"out={out}",
+                                   f"workers={args.workers}", *args.overrides],
+                                  stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
             walls.append(time.perf_counter() - started)
+            if done.returncode:  # its own one-line error, or Hydra's last line
+                sys.exit(done.stderr.strip().splitlines()[-1] if done.stderr.strip()
+                         else f"error: shapes.generate exited with {done.returncode}")
             with open(os.path.join(out, "dataset.yaml")) as record:
                 total = sum(yaml.safe_load(record)["splits"].values())
         print(f"run {run + 1}: {walls[-1]:.2f} s")

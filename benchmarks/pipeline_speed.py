@@ -11,12 +11,15 @@ The last line is `scenes=N points_median=P seconds_median=S seconds_max=M`.
 
 import argparse
 import statistics
+import sys
 import time
 from pathlib import Path
 
 from model.inference import Classifier
+from pipeline import checks
 from pipeline.io import read_cloud
 from pipeline.scene import process_scene
+from shapes import InputError
 
 REAL = Path(__file__).resolve().parents[1].parent / "shared" / "real"
 
@@ -29,10 +32,20 @@ def main() -> None:
     parser.add_argument("--plain", action="store_true")
     parser.add_argument("--checkpoint", default="default", help="a checkpoint or an ensemble")
     args = parser.parse_args()
-    files = sorted((args.real / "mosd" / "learn").glob("*.pcd"))[:args.scenes]
+    try:
+        measure(args.scenes, args.real, args.checkpoint, symmetric=not args.plain)
+    except InputError as error:
+        sys.exit(f"error: {error}")
+
+
+def measure(scenes: int, real: Path, checkpoint: str, symmetric: bool) -> None:
+    """The whole pipeline's wall time on each of the first `scenes` real scenes, and their
+    summary line."""
+    checks.count("--scenes", scenes)
+    files = sorted((real / "mosd" / "learn").glob("*.pcd"))[:scenes]
     if not files:
-        raise SystemExit(f"error: no scenes in {args.real}/mosd/learn")
-    classifier = Classifier(args.checkpoint, symmetric=not args.plain)
+        raise InputError(f"no scenes in {real}/mosd/learn")
+    classifier = Classifier(checkpoint, symmetric=symmetric)
     process_scene(read_cloud(files[0]), classifier)  # compiles the classifier
     seconds, points = [], []
     for path in files:

@@ -14,6 +14,7 @@ AVX-512 FMA units of 16 floats; x 32 on AMD's Zen 4, whose AVX-512 runs in 256-b
 """
 
 import os
+import sys
 import time
 from pathlib import Path
 
@@ -26,6 +27,8 @@ from omegaconf import DictConfig, OmegaConf
 from model import build_model, point_count
 from model.inference import predict_step
 from model.training import make_optimizer, train_step
+from pipeline import checks
+from shapes import InputError
 from shapes.dataset import DatasetSpec, generate
 from shapes.pointsets import split_point_sets
 from shapes.voxelize import VoxelSpec
@@ -33,15 +36,25 @@ from shapes.voxelize import VoxelSpec
 
 @hydra.main(version_base="1.3", config_path="../configs", config_name="throughput")
 def main(config: DictConfig) -> None:
-    batch = int(config.batch)
-    spec = DatasetSpec(seed=0, splits={"train": batch}, voxel=VoxelSpec(size=int(config.grid)))
+    try:
+        measure(config)
+    except InputError as error:
+        sys.exit(f"error: {error}")
+
+
+def measure(config: DictConfig) -> None:
+    """Both rates of the configured model, the roofline before them."""
+    for name, least in (("batch", 1), ("grid", 1), ("steps", 1), ("warmup", 0)):
+        checks.count(name, config[name], least)
+    batch = config.batch
+    spec = DatasetSpec(seed=0, splits={"train": batch}, voxel=VoxelSpec(size=config.grid))
     count = point_count(config.model)
     split = generate(spec, workers=1, points=count is not None)["train"]
     inputs = split.voxels if count is None else split_point_sets(
         np.concatenate(split.points), np.cumsum([0, *map(len, split.points)]), count, spec.voxel,
         seed=0)
     voxels, labels = jax.device_put(inputs), jax.device_put(split.labels)
-    model = build_model(OmegaConf.to_container(config.model), grid=int(config.grid),
+    model = build_model(OmegaConf.to_container(config.model), grid=config.grid,
                         num_classes=4, rngs=nnx.Rngs(0), conv=config.conv)
     optimizer = nnx.Optimizer(model, make_optimizer(config.optim, 1000, 10)[0], wrt=nnx.Param)
 
@@ -54,11 +67,11 @@ def main(config: DictConfig) -> None:
         return count * batch / (time.perf_counter() - started)
 
     model.train()
-    for _ in range(int(config.warmup)):
+    for _ in range(config.warmup):
         train_step(model, optimizer, voxels, labels)
-    train = timed(lambda: train_step(model, optimizer, voxels, labels), int(config.steps))
+    train = timed(lambda: train_step(model, optimizer, voxels, labels), config.steps)
     model.eval()
-    infer = timed(lambda: predict_step(model, voxels), int(config.steps))
+    infer = timed(lambda: predict_step(model, voxels), config.steps)
     print(f"model={config.model.name} batch={batch} conv={config.conv} "
           f"fill={np.mean(split.voxels):.3f} devices={jax.device_count()}")
     flops = forward_flops(config, inputs[:1])
@@ -73,7 +86,7 @@ def main(config: DictConfig) -> None:
 def forward_flops(config: DictConfig, sample: np.ndarray) -> float:
     """XLA's FLOP count of one sample's forward pass, with native convolutions (the fast CPU
     kernels are custom calls XLA cannot count)."""
-    model = build_model(OmegaConf.to_container(config.model), grid=int(config.grid),
+    model = build_model(OmegaConf.to_container(config.model), grid=config.grid,
                         num_classes=4, rngs=nnx.Rngs(0), conv="native")
     model.eval()
     graphdef, state = nnx.split(model)

@@ -2,9 +2,10 @@
 is measured against."""
 
 import numpy as np
+import pytest
 
 from benchmarks.throughput import float32_flops_per_cycle, forward_flops, matmul_peak
-from tests.helpers import compose_config
+from tests.helpers import compose_config, run_module
 
 
 def test_the_forward_count_grows_with_the_grid_as_the_convolutions_do():
@@ -29,3 +30,15 @@ def test_the_nominal_peak_counts_zen_4s_avx_512_as_256_bit_halves():
     assert float32_flops_per_cycle(_cpuinfo("GenuineIntel", 6, "avx512f avx512bw")) == 64
     assert float32_flops_per_cycle(_cpuinfo("AuthenticAMD", 25, "avx512f avx512_bf16")) == 32
     assert float32_flops_per_cycle(_cpuinfo("AuthenticAMD", 25, "")) is None   # Zen 3: AVX2
+
+
+@pytest.mark.parametrize(("override", "message"), [
+    ("batch=0", "error: batch must be >= 1, got 0"),
+    ("steps=abc", "error: steps must be an integer, got 'abc'"),
+    ("conv=bogus", "error: model thesis: unknown convolution 'bogus'"),
+])
+def test_a_bad_setting_is_one_line(tmp_path, override, message):
+    done = run_module("benchmarks.throughput", override, cwd=tmp_path)
+    assert done.returncode == 1
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(message)
