@@ -26,6 +26,7 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, ListConfig, OmegaConf
 
+from pipeline import checks
 from pipeline.classify import load_classifier
 from pipeline.io import SUFFIXES, merge, read_cloud
 from pipeline.scene import PipelineSpec, process_scene, write_outputs
@@ -88,6 +89,7 @@ def main(config: DictConfig) -> None:
         sys.exit("error: input=PATH is required (a cloud file, a folder or a list)")
     try:
         spec = PipelineSpec.from_config(config)
+        checks.flag("merge", config.merge)
         run = Path(HydraConfig.get().runtime.output_dir)
         work = [(name, files, scene_folder(run, name)) for name, files in scenes(
             OmegaConf.to_object(config.input) if isinstance(config.input, ListConfig)
