@@ -33,10 +33,31 @@ def point_count(config: Mapping) -> int | None:
     model = model_class(config)
     if model.inputs != "points":
         return None
-    count = config.get("points", inspect.signature(model.__init__).parameters["points"].default)
-    if isinstance(count, bool) or not isinstance(count, int) or count < 1:
-        raise InputError(f"model {config['name']}: points={count!r} must be an integer >= 1")
+    default = inspect.signature(model.__init__).parameters["points"].default
+    count = config.get("points", default)
+    check_hyperparameter(config["name"], "points", count, default)
     return count
+
+
+def check_hyperparameter(name: str, key: str, value, default) -> None:
+    """As its default is: a size (an int, or a tuple of ints) is an integer >= 1, a `dropout`
+    rate a number in [0, 1), each item of a list where the default is a tuple."""
+    listed = isinstance(default, tuple)
+    if listed and not isinstance(value, list | tuple):
+        raise InputError(f"model {name}: {key}={value!r} must be a list")
+    kind = type(default[0] if listed and default else default)
+    if key == "dropout":
+        valid = [isinstance(v, int | float) and not isinstance(v, bool) and 0 <= v < 1
+                 for v in (value if listed else [value])]
+        rule = "numbers in [0, 1)" if listed else "a number in [0, 1)"
+    elif kind is int:
+        valid = [isinstance(v, int) and not isinstance(v, bool) and v >= 1
+                 for v in (value if listed else [value])]
+        rule = "integers >= 1" if listed else "an integer >= 1"
+    else:
+        return
+    if not all(valid):
+        raise InputError(f"model {name}: {key}={value!r} must be {rule}")
 
 
 def build_model(config: Mapping, *, grid: int, num_classes: int, rngs: nnx.Rngs,
@@ -46,6 +67,10 @@ def build_model(config: Mapping, *, grid: int, num_classes: int, rngs: nnx.Rngs,
     point_count(config)  # a bad number of points is named before anything is built
     config = dict(config)
     name = config.pop("name")
+    defaults = inspect.signature(model.__init__).parameters
+    for key, value in config.items():
+        if key in defaults:  # an unknown key is the constructor's TypeError below
+            check_hyperparameter(name, key, value, defaults[key].default)
     try:
         return model(grid=grid, num_classes=num_classes, ops=implementation(conv), rngs=rngs,
                      **config)

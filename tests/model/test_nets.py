@@ -70,6 +70,22 @@ def test_the_registry_names_bad_models():
         build_model({"name": "thesis", "pools": [3]}, grid=30, num_classes=4, rngs=nnx.Rngs(0))
 
 
+@pytest.mark.parametrize(("params", "message"), [
+    ({"name": "thesis", "channels": [10, "abc", 40]},
+     r"^model thesis: channels=\[10, 'abc', 40\] must be integers >= 1$"),
+    ({"name": "thesis", "dense": -5}, r"^model thesis: dense=-5 must be an integer >= 1$"),
+    ({"name": "thesis", "kernels": 5}, r"^model thesis: kernels=5 must be a list$"),
+    ({"name": "resnet", "dropout": 1.0},
+     r"^model resnet: dropout=1.0 must be a number in \[0, 1\)$"),
+    ({"name": "voxnet", "dropout": [0.2, True, 0.4]},
+     r"^model voxnet: dropout=\[0.2, True, 0.4\] must be numbers in \[0, 1\)$"),
+    ({"name": "pointnet", "head": [512, 0]}, r"^model pointnet: head=\[512, 0\] must be integers"),
+])
+def test_a_bad_hyper_parameter_is_named_before_the_model_is_built(params, message):
+    with pytest.raises(InputError, match=message):
+        build_model(params, grid=30, num_classes=4, rngs=nnx.Rngs(0))
+
+
 def _point_sets(count: int, points: int = 256) -> jnp.ndarray:
     return jnp.asarray(np.random.default_rng(2).uniform(-1, 1, (count, points, 3)), jnp.float32)
 
