@@ -520,6 +520,7 @@ def main(argv=None) -> None:
             raise InputError(f"target must be a number and size an integer ({error})") from None
         if size < 2:
             raise InputError(f"size must be an integer >= 2, got {size}")
+        _fraction("target", target)
         for key in ("symmetric", "clean"):
             if settings[key] not in ("true", "false"):
                 raise InputError(f"{key} must be true or false, got {settings[key]!r}")

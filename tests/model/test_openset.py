@@ -220,6 +220,10 @@ def test_a_rejector_fitted_for_a_checkpoint_is_loaded_beside_it(checkpoint_copy,
     failed = run_module("model.openset", f"checkpoint={checkpoint_copy}", "score=entropy",
                         cwd=tmp_path)
     assert failed.returncode == 1 and failed.stderr.strip().startswith("error: unknown score")
+    failed = run_module("model.openset", f"checkpoint={checkpoint_copy}", "target=1.5",
+                        cwd=tmp_path)
+    assert failed.returncode == 1 and failed.stderr.strip() == (
+        "error: target must lie strictly between 0 and 1, got 1.5")
 
 
 @pytest.mark.slow
