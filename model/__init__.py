@@ -64,12 +64,11 @@ def build_model(config: Mapping, *, grid: int, num_classes: int, rngs: nnx.Rngs,
                 conv: str = "auto") -> nnx.Module:
     """The model named by config["name"], with the rest of `config` as its hyper-parameters."""
     model = model_class(config)
-    point_count(config)  # a bad number of points is named before anything is built
     config = dict(config)
     name = config.pop("name")
     defaults = inspect.signature(model.__init__).parameters
     for key, value in config.items():
-        if key in defaults:  # an unknown key is the constructor's TypeError below
+        if key in defaults:  # named before anything is built; an unknown key is the TypeError below
             check_hyperparameter(name, key, value, defaults[key].default)
     try:
         return model(grid=grid, num_classes=num_classes, ops=implementation(conv), rngs=rngs,
