@@ -31,7 +31,7 @@ from evaluation.metrics import (
 from model.inference import calibrate, recipe_split, versions
 from pipeline import checks
 from pipeline.classify import classify_object, load_classifier, up_frame
-from pipeline.io import Cloud, read_cloud
+from pipeline.io import Cloud, in_metres, read_cloud
 from pipeline.scene import PipelineSpec, SegmentedScene, downsample, process_segmented, segment
 from shapes import InputError
 from shapes.dataset import load_split
@@ -48,7 +48,7 @@ class SceneCache:
 
     def cloud(self, path) -> Cloud:
         if path not in self._clouds:
-            self._clouds[path] = downsample(read_cloud(path), self.spec)
+            self._clouds[path] = downsample(in_metres(read_cloud(path), self.spec.units), self.spec)
         return self._clouds[path]
 
     def segmented(self, key, cloud: Cloud) -> SegmentedScene:

@@ -1,10 +1,11 @@
 """Hydra entry point: scanned scenes to classified objects and grasping points.
 
     python -m pipeline input=PATH [checkpoint=default|RUN|geometric] [rejector=beside|null|FILE]
-                      [merge=true] [lengths=kinect|laser]
+                      [merge=true] [units=m|cm|mm] [lengths=kinect|laser]
 
 PATH is a cloud file, a folder (each cloud file one scene) or a list `[a.pcd,b.pcd]`; with
-`merge=true` a list is several views of one scene. Each scene's result.json, PLY files, PNG
+`merge=true` a list is several views of one scene; `units` is the files' length unit (the outputs
+are in metres, as every length of the config). Each scene's result.json, PLY files, PNG
 preview and scene.html (its 3D view) go to RUN/SCENE/. A bad scene gets its reason in its
 result.json; the run goes on, and ends with a summary line ("3 scenes: 2 done, 1 failed"); it
 exits 1 when no scene was done. A wrong config value stops the run before its first scene.
@@ -28,7 +29,7 @@ from omegaconf import DictConfig, ListConfig, OmegaConf
 
 from pipeline import checks
 from pipeline.classify import load_classifier
-from pipeline.io import SUFFIXES, merge, read_cloud
+from pipeline.io import SUFFIXES, in_metres, merge, read_cloud
 from pipeline.scene import PipelineSpec, process_scene, write_outputs
 from shapes import InputError
 from shapes.atomic import write_json
@@ -102,7 +103,7 @@ def main(config: DictConfig) -> None:
     failed = 0
     for name, files, folder in tqdm(work, unit="scene", disable=not sys.stderr.isatty()):
         try:
-            cloud = merge([read_cloud(f) for f in files])
+            cloud = in_metres(merge([read_cloud(f) for f in files]), spec.units)
             if len(cloud) < 2:
                 raise InputError(f"{len(cloud)} finite point: too few for a scene")
             result, arrays = process_scene(cloud, classifier, spec)

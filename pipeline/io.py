@@ -1,4 +1,5 @@
-"""Point clouds in and out: PCD, PLY and XYZ files with per-point fields; merging; downsampling.
+"""Point clouds in and out: PCD, PLY and XYZ files with per-point fields; their length unit
+scaled to metres; merging; downsampling.
 
 A `Cloud` keeps positions (N x 3, float64) and any extra per-point fields of the file (a mOSD
 scan's `label`, colours), row for row. Non-finite points (an organized Kinect frame's missing
@@ -14,6 +15,7 @@ import numpy as np
 from shapes import InputError
 
 SUFFIXES = (".pcd", ".ply", ".xyz")
+UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001}  # a length unit in metres
 
 
 @dataclass
@@ -57,6 +59,19 @@ def read_cloud(path) -> Cloud:
         raise InputError(f"{path}: all {len(points)} points are NaN or infinite")
     cloud = Cloud(points, fields, _viewpoint(path), str(path))
     return cloud if finite.all() else cloud.select(finite)
+
+
+def unit_length(units) -> float:
+    """Metres per `units`, a key of UNITS."""
+    if not isinstance(units, str) or units not in UNITS:
+        raise InputError(f"units must be one of {', '.join(UNITS)}, got {units!r}")
+    return UNITS[units]
+
+
+def in_metres(cloud: Cloud, units: str) -> Cloud:
+    """`cloud` (positions and viewpoint) read in `units`, scaled to metres."""
+    scale = unit_length(units)
+    return Cloud(cloud.points * scale, cloud.fields, cloud.viewpoint * scale, cloud.source)
 
 
 def merge(clouds: list[Cloud]) -> Cloud:

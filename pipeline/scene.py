@@ -25,7 +25,7 @@ from pipeline.grasp_checks import (
     scan_view,
 )
 from pipeline.grasping import Gripper, ranked_grasps
-from pipeline.io import Cloud, voxel_downsample, write_ply
+from pipeline.io import Cloud, unit_length, voxel_downsample, write_ply
 from pipeline.segmentation import SceneSegments, SceneSpec, segment_scene
 from pipeline.viewer import palette, write_preview, write_scene_html
 from shapes.atomic import atomic_path, write_json
@@ -36,6 +36,10 @@ from shapes.settings import build
 
 @dataclass(frozen=True)
 class PipelineSpec:
+    """The chain's parameters; `units` is the cloud files' length unit (every length here is in
+    metres; `pipeline.io.in_metres` scales a cloud read in `units`)."""
+
+    units: str = "m"
     voxel_size: float = 0.004
     scene: SceneSpec = field(default_factory=SceneSpec)
     parts: PartSpec = field(default_factory=PartSpec)
@@ -43,17 +47,19 @@ class PipelineSpec:
     grasp_checks: ScanCheckSpec = field(default_factory=ScanCheckSpec)
 
     def __post_init__(self):
+        unit_length(self.units)
         checks.positive("voxel_size", self.voxel_size)
 
     @classmethod
     def from_config(cls, config) -> "PipelineSpec":
-        """From a config with voxel_size, scene, parts, gripper and grasp_checks
+        """From a config with units, voxel_size, scene, parts, gripper and grasp_checks
         (configs/pipeline.yaml); a wrong value raises InputError naming it as the config does
         (`scene.tolerance`)."""
         groups = {"scene": SceneSpec, "parts": PartSpec, "gripper": Gripper,
                   "grasp_checks": ScanCheckSpec}
         values = {name: build(kind, config.get(name), name) for name, kind in groups.items()}
-        return cls(config.get("voxel_size", cls.voxel_size), **values)
+        return cls(config.get("units", cls.units), config.get("voxel_size", cls.voxel_size),
+                   **values)
 
 
 @dataclass(frozen=True)

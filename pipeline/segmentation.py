@@ -43,11 +43,14 @@ def estimate_normals(points: np.ndarray, radius: float, viewpoint=(0.0, 0.0, 0.0
               else o3d.geometry.KDTreeSearchParamHybrid(radius, max_neighbours))
     cloud.estimate_covariances(search)
     covariances = np.asarray(cloud.covariances)
+    # Open3D gives a point with fewer than 3 neighbours the identity, which no neighbourhood of a
+    # radius under 1 m has (its variances are at most radius^2).
+    alone = np.all(covariances == np.eye(3), axis=(1, 2))
     values, vectors = np.linalg.eigh(covariances)  # ascending eigenvalues
     normals = vectors[:, :, 0]
     total = values.sum(axis=1)
-    curvature = np.divide(values[:, 0], total, out=np.zeros(len(total)), where=total > 0)
-    degenerate = total <= 0
+    degenerate = (total <= 0) | alone
+    curvature = np.divide(values[:, 0], total, out=np.zeros(len(total)), where=~degenerate)
     normals[degenerate] = 0
     toward = np.asarray(viewpoint, float) - points
     normals *= np.where(np.sum(normals * toward, axis=1) < 0, -1.0, 1.0)[:, None]
@@ -220,6 +223,19 @@ class SceneSegments:
     objects: list[np.ndarray]  # indices, largest first
 
 
+def check_density(points: np.ndarray, normals: Normals, radius: float) -> None:
+    """Refuse a cloud most of whose points have no surface around them within `radius`: one in
+    other units than metres (millimetres: every point is alone at 1 cm) or far sparser than the
+    lengths preset expects, which no later stage could segment."""
+    alone = np.mean(~normals.vectors.any(axis=1))
+    if alone > 0.5:
+        extent = " x ".join(f"{side:.3g}" for side in np.ptp(points, axis=0))
+        raise InputError(
+            f"{alone:.0%} of the points have fewer than 3 neighbours within normal_radius="
+            f"{radius:g} m (the cloud spans {extent}): lengths are metres, so a cloud in "
+            "millimetres needs units=mm; a sparser scan needs larger lengths (lengths=laser)")
+
+
 def segment_scene(points: np.ndarray, spec: SceneSpec = SceneSpec(),
                   viewpoint=(0.0, 0.0, 0.0)) -> SceneSegments:
     """Difference of Normals, Euclidean clusters of the smooth points, the support surface as the
@@ -228,6 +244,7 @@ def segment_scene(points: np.ndarray, spec: SceneSpec = SceneSpec(),
     it kept and those that an occluder cut apart or whose rim the sensor lost joined again.
     """
     normals = estimate_normals(points, spec.normal_radius, viewpoint, max_neighbours=40)
+    check_density(points, normals, spec.normal_radius)
     large = estimate_normals(points, spec.don_radius, viewpoint, max_neighbours=200)
     smooth = np.flatnonzero(np.linalg.norm(normals.vectors - large.vectors, axis=1) / 2
                             <= spec.don_max)

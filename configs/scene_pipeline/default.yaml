@@ -8,6 +8,8 @@ defaults:
   - _self_
   - /lengths: kinect
 
+units: m              # the cloud files' length unit: m, cm or mm (scaled to metres on reading)
+
 scene:                # pipeline.segmentation.SceneSpec (and lengths/*.yaml)
   don_max: 0.1        # points at most this DoN are smooth (|DoN| lies in 0..1)
   min_background: 100 # points: the smallest support surface

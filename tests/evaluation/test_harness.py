@@ -33,3 +33,11 @@ def test_a_scene_is_evaluated_with_all_its_objects_or_listed_as_not_evaluated(tm
         f"missing_object.pcd: scene not evaluated: {tmp_path / 'missing_object.pcd'}: no point "
         "has a label in 7-7"]
     assert np.isfinite(scenes[0].cloud.points).all()
+
+
+def test_a_manifest_cloud_in_millimetres_is_read_in_metres(tmp_path):
+    _write_labelled_pcd(tmp_path / "scan.pcd", [0] * 5)  # 5 points 0.01 apart along x
+    metres = SceneCache(PipelineSpec(voxel_size=1e-6)).cloud(tmp_path / "scan.pcd")
+    millimetres = SceneCache(PipelineSpec(units="mm", voxel_size=1e-6)).cloud(tmp_path / "scan.pcd")
+    assert len(metres) == len(millimetres) == 5
+    assert np.allclose(millimetres.points, metres.points / 1000)

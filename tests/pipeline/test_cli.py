@@ -68,6 +68,7 @@ def test_a_run_with_no_scene_done_fails(tmp_path):
     ("scene.tolerance=0", "scene.tolerance must be > 0, got 0"),
     ("voxel_size=abc", "voxel_size must be a number, got 'abc'"),
     ("merge=maybe", "merge must be true or false, got 'maybe'"),
+    ("units=inch", "units must be one of m, cm, mm, got 'inch'"),
 ])
 @pytest.mark.slow
 def test_a_wrong_config_value_stops_the_run_before_its_first_scene(tmp_path, override, message):

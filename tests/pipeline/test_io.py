@@ -2,7 +2,7 @@ import numpy as np
 import open3d as o3d
 import pytest
 
-from pipeline.io import Cloud, merge, read_cloud, voxel_downsample, write_ply
+from pipeline.io import Cloud, in_metres, merge, read_cloud, voxel_downsample, write_ply
 from shapes import InputError
 
 
@@ -48,6 +48,17 @@ def test_bad_files_are_named(tmp_path, name, content, message):
 def test_a_missing_file_is_named(tmp_path):
     with pytest.raises(InputError, match="does not exist"):
         read_cloud(tmp_path / "missing.pcd")
+
+
+def test_a_cloud_in_millimetres_is_scaled_to_metres_with_its_viewpoint():
+    cloud = Cloud(np.array([[1000.0, 20, 3]]), {"label": np.array([7])}, np.array([0, 0, 500.0]))
+    metres = in_metres(cloud, "mm")
+    assert np.allclose(metres.points, [[1.0, 0.02, 0.003]]) and metres.fields["label"] == [7]
+    assert np.allclose(metres.viewpoint, [0, 0, 0.5])
+    assert np.allclose(in_metres(cloud, "cm").points, [[10.0, 0.2, 0.03]])
+    for units in ("inch", 0.001, None):
+        with pytest.raises(InputError, match="units must be one of m, cm, mm, got"):
+            in_metres(cloud, units)
 
 
 def test_views_merge_with_their_common_fields():

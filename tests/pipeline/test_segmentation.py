@@ -40,6 +40,13 @@ def test_normals_of_a_sphere_are_radial_and_curved():
     assert np.median(normals.curvature) > 1e-3
 
 
+def test_a_point_with_fewer_than_three_neighbours_has_no_normal():
+    lone = np.array([[2.0, 0, 0], [2.0, 0.01, 0], [-2.0, 0, 0]])  # a pair and a single point
+    normals = estimate_normals(np.concatenate([_plane(), lone]), radius=0.08, viewpoint=(0, 0, 5))
+    assert not normals.vectors[-3:].any() and not normals.curvature[-3:].any()
+    assert np.allclose(normals.vectors[:-3], [0, 0, 1], atol=1e-6)
+
+
 def test_don_is_zero_on_a_plane_and_large_on_an_object_at_its_scale():
     flat = difference_of_normals(_plane(), 0.05, 0.2, viewpoint=(0, 0, 5))
     assert np.linalg.norm(flat, axis=1).max() < 1e-6
@@ -138,6 +145,18 @@ def test_a_scene_splits_into_its_table_and_objects():
         assert iou > 0.85  # the lowest centimetre of an object goes with the table
     assert np.isin(np.arange(len(table)), segments.background).mean() > 0.95
     assert not any(np.isin(o, np.arange(len(table))).any() for o in segments.objects)
+
+
+def test_a_scene_in_millimetres_is_refused_naming_its_units():
+    from pipeline.segmentation import SceneSpec, segment_scene
+
+    table = _plane(150, 1.2) + np.random.default_rng(0).normal(0, 5e-4, (22500, 3))
+    box = _box_surface((-0.3, -0.2, 0.0), (-0.2, -0.05, 0.12))
+    scene = np.concatenate([table, box])
+    assert len(segment_scene(scene, SceneSpec(min_object=100), (0, -1, 1.5)).objects) == 1
+    with pytest.raises(InputError, match=r"100% of the points have fewer than 3 neighbours within "
+                       r"normal_radius=0.01 m \(the cloud spans 1.2e\+03 x .*units=mm"):
+        segment_scene(scene * 1000, SceneSpec(min_object=100), (0, -1000, 1500))
 
 
 def _split(points):
