@@ -3,6 +3,7 @@ import pytest
 
 from pipeline.segmentation import (
     aligned_fraction,
+    coarse_normals,
     difference_of_normals,
     estimate_normals,
     euclidean_clusters,
@@ -45,6 +46,17 @@ def test_a_point_with_fewer_than_three_neighbours_has_no_normal():
     normals = estimate_normals(np.concatenate([_plane(), lone]), radius=0.08, viewpoint=(0, 0, 5))
     assert not normals.vectors[-3:].any() and not normals.curvature[-3:].any()
     assert np.allclose(normals.vectors[:-3], [0, 0, 1], atol=1e-6)
+
+
+def test_coarse_normals_are_the_normals_at_their_radius_toward_the_viewpoint():
+    points = _sphere(20000)  # 2 mm apart: a 3 cm disc holds ~700 points, 5 of its cells ~70
+    radial = (points - [0, 0, 0.1]) / 0.1
+    coarse = coarse_normals(points, 0.03, viewpoint=(0, 0, 0.1))  # from its centre
+    full = estimate_normals(points, 0.03, viewpoint=(0, 0, 0.1)).vectors
+    assert np.allclose(np.linalg.norm(coarse, axis=1), 1)
+    assert np.sum(coarse * -radial, axis=1).min() > 0.99
+    assert np.sum(coarse * full, axis=1).min() > 0.99
+    assert np.allclose(coarse_normals(_plane(), 0.2, viewpoint=(0, 0, -5)), [0, 0, -1], atol=1e-6)
 
 
 def test_don_is_zero_on_a_plane_and_large_on_an_object_at_its_scale():
