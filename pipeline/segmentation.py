@@ -38,7 +38,11 @@ def estimate_normals(points: np.ndarray, radius: float, viewpoint=(0.0, 0.0, 0.0
 
     if not radius > 0:
         raise InputError(f"normal radius must be > 0, got {radius}")
-    cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.asarray(points, float)))
+    points = np.asarray(points, float)
+    # Centred: Open3D sums the raw coordinates' squares, so 10 km from the origin (a georeferenced
+    # scan) a normal is already a third of a degree off, and 100 km away noise.
+    centred = points - points.mean(axis=0) if len(points) else points
+    cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(centred))
     search = (o3d.geometry.KDTreeSearchParamRadius(radius) if max_neighbours is None
               else o3d.geometry.KDTreeSearchParamHybrid(radius, max_neighbours))
     cloud.estimate_covariances(search)

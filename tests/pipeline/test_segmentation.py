@@ -41,6 +41,14 @@ def test_normals_of_a_sphere_are_radial_and_curved():
     assert np.median(normals.curvature) > 1e-3
 
 
+def test_normals_far_from_the_origin_are_those_at_it():
+    points, far = _sphere(4000), np.array([5e5, 4e6, 30.0])  # a georeferenced scan's coordinates
+    near = estimate_normals(points, radius=0.03, viewpoint=(0, 0, 0.1))
+    shifted = estimate_normals(points + far, radius=0.03, viewpoint=far + np.array([0, 0, 0.1]))
+    assert np.allclose(shifted.vectors, near.vectors, atol=1e-5)
+    assert np.allclose(shifted.curvature, near.curvature, atol=1e-5)
+
+
 def test_a_point_with_fewer_than_three_neighbours_has_no_normal():
     lone = np.array([[2.0, 0, 0], [2.0, 0.01, 0], [-2.0, 0, 0]])  # a pair and a single point
     normals = estimate_normals(np.concatenate([_plane(), lone]), radius=0.08, viewpoint=(0, 0, 5))
