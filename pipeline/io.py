@@ -85,18 +85,24 @@ def merge(clouds: list[Cloud]) -> Cloud:
                  " + ".join(c.source for c in clouds))
 
 
-def voxel_downsample(cloud: Cloud, voxel: float) -> Cloud:
-    """One point per occupied voxel of edge `voxel`: the centroid, with the fields of the point
-    nearest to it (so labels stay labels instead of being averaged)."""
+def voxel_centroids(points: np.ndarray, voxel: float) -> tuple[np.ndarray, np.ndarray]:
+    """The centroids of the occupied voxels of edge `voxel`, and each point's voxel (an index
+    into them)."""
     if not voxel > 0:
         raise InputError(f"voxel size must be > 0, got {voxel}")
-    cells = np.floor((cloud.points - cloud.points.min(axis=0)) / voxel).astype(np.int64)
+    cells = np.floor((points - points.min(axis=0)) / voxel).astype(np.int64)
     extent = cells.max(axis=0) + 1
     keys = (cells[:, 0] * extent[1] + cells[:, 1]) * extent[2] + cells[:, 2]
     _, inverse, counts = np.unique(keys, return_inverse=True, return_counts=True)
     centroids = np.zeros((len(counts), 3))
-    np.add.at(centroids, inverse, cloud.points)
-    centroids /= counts[:, None]
+    np.add.at(centroids, inverse, points)
+    return centroids / counts[:, None], inverse
+
+
+def voxel_downsample(cloud: Cloud, voxel: float) -> Cloud:
+    """One point per occupied voxel of edge `voxel`: the centroid, with the fields of the point
+    nearest to it (so labels stay labels instead of being averaged)."""
+    centroids, inverse = voxel_centroids(cloud.points, voxel)
     distance = np.linalg.norm(cloud.points - centroids[inverse], axis=1)
     # For each voxel, its point nearest the centroid: sort by (voxel, distance), take the first.
     order = np.lexsort((distance, inverse))

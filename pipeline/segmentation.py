@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pipeline import checks
+from pipeline.io import voxel_centroids
 from shapes import InputError
 
 
@@ -56,9 +57,13 @@ def estimate_normals(points: np.ndarray, radius: float, viewpoint=(0.0, 0.0, 0.0
     degenerate = (total <= 0) | alone
     curvature = np.divide(values[:, 0], total, out=np.zeros(len(total)), where=~degenerate)
     normals[degenerate] = 0
-    toward = np.asarray(viewpoint, float) - points
-    normals *= np.where(np.sum(normals * toward, axis=1) < 0, -1.0, 1.0)[:, None]
-    return Normals(normals, np.clip(curvature, 0, 1 / 3))
+    return Normals(_toward(normals, points, viewpoint), np.clip(curvature, 0, 1 / 3))
+
+
+def _toward(normals: np.ndarray, points: np.ndarray, viewpoint) -> np.ndarray:
+    """Each point's normal turned to face the viewpoint."""
+    away = np.sum(normals * (np.asarray(viewpoint, float) - points), axis=1) < 0
+    return normals * np.where(away, -1.0, 1.0)[:, None]
 
 
 def coarse_normals(points: np.ndarray, radius: float, viewpoint=(0.0, 0.0, 0.0)) -> np.ndarray:
@@ -68,14 +73,8 @@ def coarse_normals(points: np.ndarray, radius: float, viewpoint=(0.0, 0.0, 0.0))
     closer to the normals of every point within 4 cm than the 200 nearest points' do (99th
     percentile 4 against 8 degrees), at a fifth of the time."""
     points = np.asarray(points, float)
-    cells = np.floor((points - points.min(axis=0)) / (radius / 5)).astype(np.int64)
-    _, cell, counts = np.unique(cells, axis=0, return_inverse=True, return_counts=True)
-    cell = cell.ravel()
-    centroids = np.zeros((len(counts), 3))
-    np.add.at(centroids, cell, points)
-    normals = estimate_normals(centroids / counts[:, None], radius, viewpoint).vectors[cell]
-    toward = np.asarray(viewpoint, float) - points
-    return normals * np.where(np.sum(normals * toward, axis=1) < 0, -1.0, 1.0)[:, None]
+    centroids, cell = voxel_centroids(points, radius / 5)
+    return _toward(estimate_normals(centroids, radius, viewpoint).vectors[cell], points, viewpoint)
 
 
 def difference_of_normals(points: np.ndarray, small: float, large: float,
