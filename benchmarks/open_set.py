@@ -26,6 +26,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from evaluation.open_set import default_scores, measure, real_other_grids
 from model.inference import Classifier
+from model.openset import strict_fraction
 from pipeline import checks
 from shapes import InputError
 from shapes.atomic import atomic_path, write_json
@@ -77,11 +78,8 @@ def main(config: DictConfig) -> None:
                 raise InputError(f"{name} must be an integer >= 2, got {config[name]!r}")
         checks.count("seed", config.seed, least=0)
         checks.number("target", config.target)
-        if not 0 < config.target < 1:
-            raise InputError(f"target must be a false-rejection rate in (0, 1), "
-                             f"got {config.target}")
-        if not isinstance(config.clean, bool):
-            raise InputError(f"clean must be true or false, got {config.clean!r}")
+        strict_fraction("target", config.target)
+        checks.flag("clean", config.clean)
         classifier = Classifier(config.checkpoint, rejector=None, symmetric=config.symmetric)
         scores = (OmegaConf.to_object(config.scores) if config.scores is not None
                   else default_scores(classifier))

@@ -294,7 +294,8 @@ def _scores(values, name: str) -> np.ndarray:
     return values
 
 
-def _fraction(name: str, value: float) -> float:
+def strict_fraction(name: str, value: float) -> float:
+    """`value`, a rate strictly between 0 and 1 (a false-rejection target), as a float."""
     if not 0 < value < 1:
         raise InputError(f"{name} must lie strictly between 0 and 1, got {value}")
     return float(value)
@@ -304,7 +305,7 @@ def threshold_at(in_scores, false_rejection: float = 0.05) -> float:
     """The threshold that rejects (score below it) the fraction `false_rejection` of in-distribution
     scores, rounded down to whole scores: the k-th smallest score, k = floor(fraction * n)."""
     in_scores = np.sort(_scores(in_scores, "in-distribution scores"))
-    rejected = int(np.floor(_fraction("false_rejection", false_rejection) * len(in_scores)
+    rejected = int(np.floor(strict_fraction("false_rejection", false_rejection) * len(in_scores)
                             + 1e-9))  # 0.05 * 100 is 5, not 4.999...
     return float(in_scores[rejected])
 
@@ -355,7 +356,7 @@ class Rejector:
         if self.references is not None and self.references.names() != set(parts):
             raise InputError(f"a {self.score} rejector's references serve "
                              f"{'+'.join(sorted(self.references.names()))}")
-        _fraction("target_false_rejection", self.target_false_rejection)
+        strict_fraction("target_false_rejection", self.target_false_rejection)
 
     @property
     def needs_residuals(self) -> bool:
@@ -454,7 +455,7 @@ def fit_rejectors(checkpoint, scores, target: float = 0.05, size: int = 400,
     from shapes.dataset import DatasetSpec, generate
 
     parts = {score: score_parts(score) for score in scores}
-    _fraction("target", target)
+    strict_fraction("target", target)
     classifier = Classifier(checkpoint, rejector=None, symmetric=symmetric)
     for score in scores:
         classifier.check_score(score)
@@ -520,7 +521,7 @@ def main(argv=None) -> None:
             raise InputError(f"target must be a number and size an integer ({error})") from None
         if size < 2:
             raise InputError(f"size must be an integer >= 2, got {size}")
-        _fraction("target", target)
+        strict_fraction("target", target)
         for key in ("symmetric", "clean"):
             if settings[key] not in ("true", "false"):
                 raise InputError(f"{key} must be true or false, got {settings[key]!r}")

@@ -76,7 +76,7 @@ def test_every_family_is_measured_against_the_four_classes():
     ("clean=maybe", "clean must be true or false, got 'maybe'"),
     ("size=1", "size must be an integer >= 2, got 1"),
     ("seed=abc", "seed must be an integer, got 'abc'"),
-    ("target=1.5", r"target must be a false-rejection rate in (0, 1), got 1.5"),
+    ("target=1.5", r"target must lie strictly between 0 and 1, got 1.5"),
     ("scores=[not_other+entropy]", "unknown score 'entropy'"),
 ])
 def test_bad_settings_stop_with_one_line(tmp_path, setting, message):
