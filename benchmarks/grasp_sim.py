@@ -19,7 +19,7 @@ the pipeline's trials) and grasp_sim.json; prints the table and last
 
 import sys
 import time
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from pathlib import Path
 
 import hydra
@@ -214,6 +214,8 @@ def write_strip(path: Path, trials: list, columns: int = 4) -> None:
 
 def run_benchmark(config: DictConfig, trial: TrialSpec) -> tuple[list[dict], list]:
     spec = PipelineSpec.from_config(config)
+    # Each scene has a table, in the world frame (z up), where the camera's "up" does not hold.
+    spec = replace(spec, scene=replace(spec.scene, no_support="refuse"))
     tabletop = build(SceneSpec, config.tabletop, "tabletop")
     checks.count("scenes", config.scenes)
     checks.count("seed", config.seed, least=0)

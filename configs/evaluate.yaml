@@ -31,8 +31,6 @@ synthetic:            # what is generated when neither test nor real is given
 calibrate: true       # fit a temperature on the recipe's validation split, apply it everywhere
                       # (false: the one stored with the checkpoint, 1 where it has none)
 calibration_size: 800
-camera_pitch_deg: 45.0  # "up" for a cloud without a support plane (a cut-out object): the
-                        # camera's -y, tilted by how far a tabletop robot's camera looks down
 wrong_examples: 6     # misclassified objects drawn in the report
 
 hydra:

@@ -233,7 +233,7 @@ def compare(config, run: Path) -> list[dict]:
     study = StudySpec.from_config(config.get("study") or {})
     manifests = config_paths(config.real)
     objects = [o for m in manifests for o in read_manifest(m).objects]
-    cache = SceneCache(PipelineSpec.from_config(config), config.camera_pitch_deg)
+    cache = SceneCache(PipelineSpec.from_config(config))
     measured = Measurer(study, objects, cache, run / "measures")
     for row in rows:
         if row["status"] == "ok":

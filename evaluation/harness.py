@@ -16,7 +16,6 @@ from evaluation.labels import (
     OTHER,
     LabelledObject,
     Manifest,
-    camera_up,
     object_points,
     parse_labels,
     read_manifest,
@@ -33,6 +32,7 @@ from pipeline import checks
 from pipeline.classify import classify_object, load_classifier, up_frame
 from pipeline.io import Cloud, in_metres, read_cloud
 from pipeline.scene import PipelineSpec, SegmentedScene, downsample, process_segmented, segment
+from pipeline.segmentation import camera_up
 from shapes import InputError
 from shapes.dataset import load_split
 from shapes.kinds import OPEN_SET_CLASSES
@@ -41,8 +41,8 @@ from shapes.kinds import OPEN_SET_CLASSES
 class SceneCache:
     """Clouds read and downsampled once, as the pipeline does, and each scene segmented once."""
 
-    def __init__(self, spec: PipelineSpec, camera_pitch_deg: float = 45.0):
-        self.spec, self.camera_up = spec, camera_up(camera_pitch_deg)
+    def __init__(self, spec: PipelineSpec):
+        self.spec, self.camera_up = spec, camera_up(spec.scene.camera_pitch_deg)
         self._clouds: dict = {}
         self._segmented: dict = {}
 
@@ -65,15 +65,16 @@ class SceneCache:
         return found
 
     def up(self, path, labels: tuple[int, int] | None) -> tuple[np.ndarray, str]:
-        """The support plane's normal and "plane", or the camera's up and "camera" when the
-        cloud has no support plane or the object is the whole cloud (labels None: a single
-        object cut out of its scene)."""
+        """The scene's "up" and where it came from: its support plane's normal ("plane"), or
+        the camera's convention ("camera") when the cloud has no support plane or the object is
+        the whole cloud (labels None: a single object cut out of its scene)."""
         if labels is None:
             return self.camera_up, "camera"
         try:
-            return self.segmented(path, self.cloud(path)).segments.up, "plane"
+            segments = self.segmented(path, self.cloud(path)).segments
         except InputError:
             return self.camera_up, "camera"
+        return segments.up, segments.up_from
 
     def upright(self, path, labels: tuple[int, int] | None) -> np.ndarray:
         """The object's points (labels as in a manifest) in the frame of its scene's "up"."""
@@ -262,10 +263,6 @@ def check_settings(config) -> None:
     checks.flag("calibrate", config.calibrate)
     checks.count("calibration_size", config.calibration_size)
     checks.count("wrong_examples", config.wrong_examples, least=0)
-    checks.number("camera_pitch_deg", config.camera_pitch_deg)
-    if not 0 <= config.camera_pitch_deg <= 90:
-        raise InputError(f"camera_pitch_deg must lie in [0, 90] degrees, "
-                         f"got {config.camera_pitch_deg}")
     for name, least in (("test_size", 1), ("scenes", 0), ("seed", 0)):
         checks.count(f"synthetic.{name}", config.synthetic[name], least)
 
@@ -284,7 +281,7 @@ def evaluate(config, run: Path) -> dict:
     generated = not tests and not manifests
     if tests or generated:
         metrics["test"] = score_splits(classifier, tests, config.synthetic.test_size)
-    cache = SceneCache(spec, config.camera_pitch_deg)
+    cache = SceneCache(spec)
     object_rows, problems, scenes = [], [], []
     for manifest in manifests:
         labelled = read_manifest(manifest)

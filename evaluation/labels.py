@@ -93,10 +93,3 @@ def object_points(cloud, labels: tuple[int, int] | None) -> np.ndarray:
     if len(index) == 0:
         raise InputError(f"{cloud.source}: no point has a label in {labels[0]}-{labels[1]}")
     return index
-
-
-def camera_up(pitch_deg: float) -> np.ndarray:
-    """"Up" in a depth camera's optical frame (x right, y down, z forward) when the camera looks
-    down by `pitch_deg`: the rule for clouds without a support plane."""
-    pitch = np.radians(pitch_deg)
-    return np.array([0.0, -np.cos(pitch), -np.sin(pitch)])

@@ -109,7 +109,9 @@ def main(config: DictConfig) -> None:
             result, arrays = process_scene(cloud, classifier, spec)
             write_outputs(folder, result, arrays)
             found = ", ".join(f"{o['class']} ({o['confidence']:.2f})" for o in result["objects"])
-            print(f"{name}: {found or 'no objects'}")
+            camera = result["up_from"] == "camera"
+            note = " (no support surface: up from the camera)" if camera else ""
+            print(f"{name}: {found or 'no objects'}{note}")
         except InputError as error:
             failed += 1
             folder.mkdir(parents=True, exist_ok=True)

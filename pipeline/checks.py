@@ -53,6 +53,11 @@ def flag(name: str, value) -> None:
         raise InputError(f"{name} must be true or false, got {value!r}")
 
 
+def choice(name: str, value, options) -> None:
+    if not isinstance(value, str) or value not in options:
+        raise InputError(f"{name} must be one of {', '.join(options)}, got {value!r}")
+
+
 def ordered(low_name: str, low, high_name: str, high, strict: bool = False) -> None:
     """Two parameters in order, low <= high (strict: <); both already checked as numbers."""
     if not (low < high if strict else low <= high):

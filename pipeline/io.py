@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pipeline import checks
 from shapes import InputError
 
 SUFFIXES = (".pcd", ".ply", ".xyz")
@@ -63,8 +64,7 @@ def read_cloud(path) -> Cloud:
 
 def unit_length(units) -> float:
     """Metres per `units`, a key of UNITS."""
-    if not isinstance(units, str) or units not in UNITS:
-        raise InputError(f"units must be one of {', '.join(UNITS)}, got {units!r}")
+    checks.choice("units", units, UNITS)
     return UNITS[units]
 
 

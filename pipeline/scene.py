@@ -144,7 +144,8 @@ def process_segmented(scene: SegmentedScene, classifier,
         })
     timings = scene.timings | times
     result = {"source": down.source, "n_points": scene.n_points, "n_downsampled": len(down),
-              "up": segments.up.tolist(), "background": {"n_points": len(segments.background)},
+              "up": segments.up.tolist(), "up_from": segments.up_from,
+              "background": {"n_points": len(segments.background)},
               "objects": objects, "timings_s": {k: round(v, 4) for k, v in timings.items()},
               "spec": asdict(spec)}
     return result, {"points": down.points, "object_of": object_of,

@@ -15,6 +15,8 @@ from pipeline import checks
 from pipeline.io import voxel_centroids
 from shapes import InputError
 
+NO_SUPPORT = ("camera", "refuse")
+
 
 @dataclass(frozen=True)
 class Normals:
@@ -190,6 +192,11 @@ class SceneSpec:
     cut apart by that occluder (`join_occluded`). convex_gap, convex: objects farther apart than
     tolerance and closer than convex_gap whose nearest point pairs meet convexly, for at least the
     fraction `convex` of them, are one object whose rim the sensor lost (`join_convex`; 0: never).
+    no_support: what a cloud with no support surface is (a single object cut out of its scene):
+    "camera", objects clustered from all its points with "up" from the depth camera's convention
+    (`camera_up` at camera_pitch_deg, the cloud in the camera's optical frame), or "refuse";
+    support_side: with "camera", a plane that carries no object and is narrower than this is a
+    face of such an object, not an empty table.
     """
 
     normal_radius: float = 0.01
@@ -212,10 +219,13 @@ class SceneSpec:
     hidden: float = 0.75
     convex_gap: float = 0.04
     convex: float = 0.6
+    no_support: str = "camera"
+    camera_pitch_deg: float = 45.0
+    support_side: float = 0.3
 
     def __post_init__(self):
         for name in ("normal_radius", "don_radius", "tolerance", "split_curvature",
-                     "occluded_gap"):
+                     "occluded_gap", "support_side"):
             checks.positive(name, getattr(self, name))
         checks.ordered("normal_radius", self.normal_radius, "don_radius", self.don_radius,
                        strict=True)
@@ -233,6 +243,11 @@ class SceneSpec:
             checks.count("max_object", self.max_object)
             checks.ordered("min_object", self.min_object, "max_object", self.max_object)
         checks.flag("split", self.split)
+        checks.choice("no_support", self.no_support, NO_SUPPORT)
+        checks.number("camera_pitch_deg", self.camera_pitch_deg)
+        if not 0 <= self.camera_pitch_deg <= 90:
+            raise InputError(f"camera_pitch_deg must lie in [0, 90] degrees, "
+                             f"got {self.camera_pitch_deg}")
 
 
 @dataclass(frozen=True)
@@ -242,6 +257,7 @@ class SceneSegments:
     up: np.ndarray  # its normal, toward the sensor's side
     support: float  # its plane's height along up (up . x on it)
     objects: list[np.ndarray]  # indices, largest first
+    up_from: str = "plane"  # or "camera": no support surface (background empty, support lowest)
 
 
 def check_density(points: np.ndarray, normals: Normals, radius: float) -> None:
@@ -260,26 +276,95 @@ def check_density(points: np.ndarray, normals: Normals, radius: float) -> None:
 def segment_scene(points: np.ndarray, spec: SceneSpec = SceneSpec(),
                   viewpoint=(0.0, 0.0, 0.0)) -> SceneSegments:
     """Difference of Normals, Euclidean clusters of the smooth points, the support surface as the
-    largest cluster that passes the background test, and objects as the clusters of what lies
-    above its plane (fitted to it), cut at concave creases, the pieces that rise min_height above
-    it kept and those that an occluder cut apart or whose rim the sensor lost joined again.
+    largest cluster that passes the background test (or a table in front of it that objects rest
+    on: `support_surface`), and objects as the clusters of what lies above its plane (fitted to
+    it) but other planes as wide as a table, cut at concave creases, the pieces that rise
+    min_height above it kept and those that an occluder cut apart or whose rim the sensor lost
+    joined again.
+
+    A cloud with no support surface (`spec.no_support`): refused, or one cut out of its scene, its
+    objects clustered from all its points with "up" from the camera. A plane that carries nothing
+    and whose shorter side is under `support_side` is no table but a face of such an object (a
+    box's), the rest of which lies behind it.
     """
     normals = estimate_normals(points, spec.normal_radius, viewpoint, max_neighbours=40)
     check_density(points, normals, spec.normal_radius)
     large = coarse_normals(points, spec.don_radius, viewpoint)
     smooth = np.flatnonzero(np.linalg.norm(normals.vectors - large, axis=1) / 2 <= spec.don_max)
-    background, up = None, None
-    for cluster in euclidean_clusters(points[smooth], spec.tolerance, spec.min_background):
-        fraction, direction = aligned_fraction(normals.vectors[smooth[cluster]], spec.aligned_deg)
-        if fraction >= spec.aligned:
-            background, up = smooth[cluster], direction
-            break
-    if background is None:
+    found = support_surface(points, normals, smooth, spec)
+    if found is not None:
+        background, up, support, walls = found
+        height = points @ up - support
+        above = np.setdiff1d(np.flatnonzero(height > spec.margin), walls, assume_unique=True)
+        objects = scene_objects(points, normals, above, height, spec, viewpoint)
+        if (objects or spec.no_support == "refuse"
+                or shorter_side(points[background]) >= spec.support_side):
+            return SceneSegments(normals, background, up, support, objects)
+    elif spec.no_support == "refuse":
         raise InputError("no support surface: no smooth cluster has "
                          f">= {spec.aligned:.0%} aligned normals")
-    up, support = support_plane(points[background], up, spec.margin)
+    up = camera_up(spec.camera_pitch_deg)
+    height = points @ up - np.min(points @ up)
+    objects = scene_objects(points, normals, np.arange(len(points)), height, spec, viewpoint)
+    return SceneSegments(normals, np.empty(0, int), up, float(np.min(points @ up)), objects,
+                         "camera")
+
+
+def support_surface(points: np.ndarray, normals: Normals, smooth: np.ndarray, spec: SceneSpec
+                    ) -> tuple[np.ndarray, np.ndarray, float, np.ndarray] | None:
+    """The support surface's points, its plane (unit normal, offset) and the points of the other
+    planes as wide as a table (support_side: walls, the floor; no objects), among the clusters
+    of the `smooth` points that pass the background test. The support is the largest (the
+    thesis' rule) unless a wide one lies wholly on its sensor side with objects resting on it: a
+    table in front of a larger wall or above the floor (a box's top there carries nothing).
+    None where no cluster passes."""
+    candidates = []
+    for cluster in euclidean_clusters(points[smooth], spec.tolerance, spec.min_background):
+        fraction, direction = aligned_fraction(normals.vectors[smooth[cluster]], spec.aligned_deg)
+        if fraction >= spec.aligned and (
+                not candidates or shorter_side(points[smooth[cluster]]) >= spec.support_side):
+            candidates.append((smooth[cluster], direction))
+    if not candidates:
+        return None
+    planes = [(index, *support_plane(points[index], direction, spec.margin))
+              for index, direction in candidates]
+    chosen = 0
+    if len(planes) > 1:
+        rest = np.delete(points, np.concatenate([index for index, _ in candidates]), axis=0)
+
+        def on(k, plane):  # candidate k lies wholly on the sensor side of `plane`
+            _, up, support = planes[plane]
+            return np.mean(points[planes[k][0]] @ up - support > spec.margin) >= 0.95
+
+        for _ in planes:  # each step moves to a plane wholly in front: at most one per plane
+            above = [(resting_objects(rest, *planes[k][1:], spec), k) for k in range(len(planes))
+                     if k != chosen and on(k, chosen) and not on(chosen, k)]
+            count, best = max(above, default=(0, chosen))
+            if count == 0:
+                break
+            chosen = best
+    # The first candidate, the largest, may be narrower than a table (a box's face).
+    walls = [index for k, (index, _) in enumerate(candidates) if k != chosen
+             and (k > 0 or shorter_side(points[index]) >= spec.support_side)]
+    return (*planes[chosen], np.concatenate(walls) if walls else np.empty(0, int))
+
+
+def resting_objects(points: np.ndarray, up: np.ndarray, support: float, spec: SceneSpec) -> int:
+    """How many clusters of the `points` above a plane (normal `up`, offset `support`) rest on
+    it: their lowest point within a clustering step of the margin, their top min_height above."""
     height = points @ up - support
     above = np.flatnonzero(height > spec.margin)
+    return sum(height[above[c]].min() <= spec.margin + spec.tolerance
+               and height[above[c]].max() >= spec.min_height
+               for c in euclidean_clusters(points[above], spec.tolerance, spec.min_object,
+                                           spec.max_object))
+
+
+def scene_objects(points: np.ndarray, normals: Normals, above: np.ndarray, height: np.ndarray,
+                  spec: SceneSpec, viewpoint) -> list[np.ndarray]:
+    """The objects among the points `above` the support (each point's `height` over it), largest
+    first: Euclidean clusters cut at concave creases, the pieces that rise min_height kept, those
+    an occluder cut apart or whose rim the sensor lost joined again."""
     clusters = [above[c] for c in euclidean_clusters(points[above], spec.tolerance,
                                                       spec.min_object, spec.max_object)]
     pieces = [[index[piece] for piece in split_concave(
@@ -292,8 +377,21 @@ def segment_scene(points: np.ndarray, spec: SceneSpec = SceneSpec(),
     objects = join_occluded(points, pieces, viewpoint, spec.tolerance, spec.occluded_gap,
                             spec.hidden)
     objects = join_convex(points, normals, objects, spec.tolerance, spec.convex_gap, spec.convex)
-    return SceneSegments(normals, background, up, support,
-                         sorted(objects, key=len, reverse=True))
+    return sorted(objects, key=len, reverse=True)
+
+
+def shorter_side(points: np.ndarray) -> float:
+    """A planar patch's shorter side, as a rectangle's with its spread: sqrt(12) times the
+    standard deviation along its second principal axis (a square's in every direction)."""
+    spread = np.linalg.svd(points - points.mean(axis=0), compute_uv=False)[1]
+    return float(np.sqrt(12 / len(points)) * spread)
+
+
+def camera_up(pitch_deg: float) -> np.ndarray:
+    """"Up" in a depth camera's optical frame (x right, y down, z forward) when the camera looks
+    down by `pitch_deg`: the rule for clouds without a support plane."""
+    pitch = np.radians(pitch_deg)
+    return np.array([0.0, -np.cos(pitch), -np.sin(pitch)])
 
 
 def support_plane(points: np.ndarray, up: np.ndarray, inlier: float,

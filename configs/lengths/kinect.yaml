@@ -10,6 +10,7 @@ scene:
   min_height: 0.02    # a cluster whose top is lower above the plane is a sliver of the table
   occluded_gap: 0.15  # pieces this far apart, their gap hidden behind an occluder, are one object
   convex_gap: 0.04    # pieces this far apart that fold outward into each other are one object
+  support_side: 0.3   # a plane narrower than this that carries nothing is a box's face (no_support)
   min_object: 50      # points: a 3 cm object's visible faces at 4 mm (min_height rules out slivers)
 parts:
   normal_radius: ${scene.normal_radius}  # region growing's normals: the scene's

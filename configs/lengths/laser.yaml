@@ -11,6 +11,7 @@ scene:
   min_height: 0.05
   occluded_gap: 0.375
   convex_gap: 0.1
+  support_side: 0.75
   min_object: 200
   aligned_deg: 20.0   # sand ripples tilt the floor's normals more than a table's
 parts:

@@ -69,9 +69,9 @@ def test_bad_arguments_get_one_line_errors(tmp_path):
     result, _ = _evaluate(tmp_path, "synthetic.scenes=abc")
     assert result.returncode == 1 and result.stderr.strip().splitlines() == [
         "error: synthetic.scenes must be an integer, got 'abc'"]
-    result, _ = _evaluate(tmp_path, "camera_pitch_deg=120")
+    result, _ = _evaluate(tmp_path, "scene.camera_pitch_deg=120")
     assert result.returncode == 1 and result.stderr.strip().splitlines() == [
-        "error: camera_pitch_deg must lie in [0, 90] degrees, got 120"]
+        "error: scene.camera_pitch_deg must lie in [0, 90] degrees, got 120"]
 
 
 def test_metrics_are_strict_json_when_there_is_nothing_to_score(tmp_path):

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from evaluation.labels import camera_up, object_points, parse_labels, read_manifest
+from evaluation.labels import object_points, parse_labels, read_manifest
 from evaluation.metrics import (
     confusion,
     grasp_metrics,
@@ -86,11 +86,6 @@ def test_confusion_and_per_class_figures():
                                "n": 2}
     assert figures["cylinder"]["precision"] == 0.5 and figures["cylinder"]["recall"] == 1.0
     assert figures["cone"]["n"] == 0 and np.isnan(figures["cone"]["recall"])
-
-
-def test_camera_up_follows_the_optical_frame():
-    assert np.allclose(camera_up(0), [0, -1, 0])
-    assert np.allclose(camera_up(90), [0, 0, -1], atol=1e-12)
 
 
 def _row(true, pred, confidence=0.9):

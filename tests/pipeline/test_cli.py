@@ -11,7 +11,7 @@ from pipeline.__main__ import safe_name, scene_folder, scene_names
 from pipeline.io import write_ply
 from shapes import InputError
 from tests.helpers import run_module
-from tests.pipeline.test_segmentation import _box_surface, _plane, _sphere
+from tests.pipeline.test_segmentation import _box_surface, _in_camera_frame, _plane, _sphere
 
 
 @pytest.mark.slow
@@ -25,6 +25,9 @@ def test_a_folder_of_scenes_gives_a_result_per_scene(tmp_path):
     # The camera frame: the sensor at the origin looking down at the table 1 m away.
     scene = np.concatenate([table, ball[ball[:, 2] > 0.005], box]) + np.array([0, 0.8, -0.8])
     write_ply(scenes / "table.ply", scene)
+    ball = _in_camera_frame(_sphere(3000, 0.05, (0, 0, 0.05)))
+    centre = _in_camera_frame(np.array([[0, 0, 0.05]]))
+    write_ply(scenes / "cutout.ply", ball[np.sum((ball - centre) * ball, axis=1) < 0])  # seen
     (scenes / "table.xyz").write_text("nan nan nan\n")  # the same stem: a folder of its own
     (scenes / "broken.pcd").write_text("not a cloud")
     for name in ("...pcd", "..pcd"):  # stems `..` and `.`: still folders inside the run
@@ -32,10 +35,12 @@ def test_a_folder_of_scenes_gives_a_result_per_scene(tmp_path):
     run = tmp_path / "run"
     result = run_module("pipeline", f"input={scenes}", f"hydra.run.dir={run}", cwd=tmp_path)
     assert result.returncode == 0, result.stderr
-    assert result.stdout.splitlines()[-1] == "5 scenes: 1 done, 4 failed"
+    assert result.stdout.splitlines()[-1] == "6 scenes: 2 done, 4 failed"
+    assert "cutout: sphere" in result.stdout and "(no support surface: up from the camera)" in \
+        result.stdout
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run", "scenes"]
     assert sorted(p.name for p in run.iterdir() if p.name != ".hydra") == [
-        "broken", "scene_pcd", "scene_pcd_2", "table_ply", "table_xyz"]
+        "broken", "cutout", "scene_pcd", "scene_pcd_2", "table_ply", "table_xyz"]
     good = json.loads((run / "table_ply" / "result.json").read_text())
     assert len(good["objects"]) == 2
     for item in good["objects"]:
@@ -43,7 +48,9 @@ def test_a_folder_of_scenes_gives_a_result_per_scene(tmp_path):
                 "recovery", "rejected", "score", "parts", "primitive", "grasp"} <= set(item)
         named = {"cube": "size", "cylinder": "length", "cone": "half_angle_deg", "sphere": "radius"}
         assert named[item["primitive"]["kind"]] in item["primitive"]
-    assert {"up", "background", "timings_s"} <= set(good)
+    assert {"up", "background", "timings_s"} <= set(good) and good["up_from"] == "plane"
+    cutout = json.loads((run / "cutout" / "result.json").read_text())
+    assert cutout["up_from"] == "camera" and len(cutout["objects"]) == 1
     for name in ("segments.ply", "primitives.ply", "grasps.ply", "preview.png", "scene.html"):
         assert (run / "table_ply" / name).stat().st_size > 0
     for name, reason in (("broken", "no points could be read"), ("table_xyz", "NaN or infinite"),
@@ -69,6 +76,7 @@ def test_a_run_with_no_scene_done_fails(tmp_path):
     ("voxel_size=abc", "voxel_size must be a number, got 'abc'"),
     ("merge=maybe", "merge must be true or false, got 'maybe'"),
     ("units=inch", "units must be one of m, cm, mm, got 'inch'"),
+    ("scene.no_support=guess", "scene.no_support must be one of camera, refuse, got 'guess'"),
 ])
 @pytest.mark.slow
 def test_a_wrong_config_value_stops_the_run_before_its_first_scene(tmp_path, override, message):

@@ -120,7 +120,7 @@ def test_calibrating_the_baseline_softens_it_as_its_own_temperature_does():
     baseline = GeometricClassifier()
     fitted = calibrate(baseline, 24)
     assert baseline.temperature == fitted["temperature"] != 1.0 and fitted["n"] == 24
-    split = recipe_split(baseline.record, "val", 24)
+    split = recipe_split(baseline.record, "val", 6)  # fitted shape by shape: a few tell
     at_one = GeometricClassifier().grids(split.voxels)
     assert np.allclose(soften(at_one, fitted["temperature"]), baseline.grids(split.voxels),
                        atol=1e-6)

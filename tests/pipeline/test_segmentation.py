@@ -167,6 +167,82 @@ def test_a_scene_splits_into_its_table_and_objects():
     assert not any(np.isin(o, np.arange(len(table))).any() for o in segments.objects)
 
 
+def _in_camera_frame(points, pitch_deg=45.0, distance=0.8):
+    """World points (z up, the object at the origin) in the optical frame (x right, y down, z
+    forward) of a camera `distance` away that looks down at them by `pitch_deg`."""
+    cos, sin = np.cos(np.radians(pitch_deg)), np.sin(np.radians(pitch_deg))
+    rotation = np.array([[1, 0, 0], [0, -sin, -cos], [0, cos, -sin]])  # rows: x, y, z in world
+    return (points - -distance * rotation[2]) @ rotation.T
+
+
+def test_camera_up_follows_the_optical_frame():
+    from pipeline.segmentation import camera_up
+
+    assert np.allclose(camera_up(0), [0, -1, 0])
+    assert np.allclose(camera_up(90), [0, 0, -1], atol=1e-12)
+    assert np.allclose(_in_camera_frame(np.array([[0, 0, 1.0]])) - _in_camera_frame(
+        np.zeros((1, 3))), camera_up(45))
+
+
+@pytest.mark.parametrize("name", ["ball", "box"])
+def test_an_object_cut_out_of_its_scene_is_one_object_with_up_from_the_camera(name):
+    from pipeline.segmentation import SceneSpec, segment_scene
+
+    world = (_sphere(3000, 0.05, (0, 0, 0.05)) if name == "ball"
+             else _box_surface((-0.05, -0.04, 0.0), (0.05, 0.04, 0.12)))
+    points = _in_camera_frame(world)
+    segments = segment_scene(points, SceneSpec(min_object=100))
+    assert segments.up_from == "camera" and len(segments.background) == 0
+    assert np.allclose(segments.up, _in_camera_frame(np.array([[0, 0, 1.0]]))[0]
+                       - _in_camera_frame(np.zeros((1, 3)))[0])
+    assert [len(o) for o in segments.objects] == [len(points)]
+    # A box's faces pass the background test: refused as no support, the largest is a table
+    # that carries nothing.
+    refused = SceneSpec(min_object=100, no_support="refuse")
+    if name == "ball":
+        with pytest.raises(InputError, match="no support surface"):
+            segment_scene(points, refused)
+    else:
+        assert segment_scene(points, refused).objects == []
+
+
+def test_an_empty_table_is_a_support_surface_with_no_objects():
+    from pipeline.segmentation import SceneSpec, segment_scene
+
+    noise = np.random.default_rng(0).normal(0, 5e-4, (10000, 3))
+    table = _in_camera_frame(_plane(100, 0.6) + noise)
+    segments = segment_scene(table, SceneSpec())
+    assert segments.up_from == "plane" and segments.objects == []
+    assert len(segments.background) > 0.95 * len(table)
+    # Narrower than support_side: the face of a cut-out object, but one lower than min_height.
+    narrow = segment_scene(table, SceneSpec(support_side=0.7))
+    assert narrow.up_from == "camera" and narrow.objects == []
+
+
+@pytest.mark.parametrize("behind", ["wall", "floor"])
+def test_the_support_is_the_table_the_objects_rest_on_not_a_larger_wall_or_floor(behind):
+    from pipeline.segmentation import SceneSpec, segment_scene
+
+    rng = np.random.default_rng(0)
+    table = _plane(150, 0.6) + rng.normal(0, 5e-4, (22500, 3))
+    ball = _sphere(3000, 0.05, (0.1, 0.0, 0.05))
+    ball = ball[ball[:, 2] > 0.005]
+    box = _box_surface((-0.2, -0.1, 0.0), (-0.1, 0.0, 0.12))
+    u, v = np.meshgrid(np.arange(-0.6, 0.6, 0.005), np.arange(-0.7, 0.3, 0.005))
+    wall = (np.c_[u.ravel(), np.full(u.size, 0.45), v.ravel()] if behind == "wall"
+            else np.c_[u.ravel(), v.ravel() - 0.2, np.full(u.size, -0.7)])  # twice the table
+    scene = _in_camera_frame(np.concatenate([table, ball, box, wall]), distance=1.0)
+    segments = segment_scene(scene, SceneSpec())
+    world_up = _in_camera_frame(np.array([[0, 0, 1.0]])) - _in_camera_frame(np.zeros((1, 3)))
+    assert segments.up @ world_up[0] > 0.999
+    assert np.isin(np.arange(len(table)), segments.background).mean() > 0.95
+    assert len(segments.objects) == 2  # the ball and the box; the wall or floor is none
+    for start, size in ((len(table), len(ball)), (len(table) + len(ball), len(box))):
+        expected = np.arange(start, start + size)
+        assert max(len(np.intersect1d(o, expected)) / len(np.union1d(o, expected))
+                   for o in segments.objects) > 0.85
+
+
 def test_a_scene_in_millimetres_is_refused_naming_its_units():
     from pipeline.segmentation import SceneSpec, segment_scene
 
