@@ -120,14 +120,17 @@ class GraspRejected:
 
 
 def scan_view(points: np.ndarray, own: np.ndarray, viewpoint, centre, reach: float, up,
-              support: float, occluded_depth: float) -> ScanView:
+              support: float, occluded_depth: float, artefacts=()) -> ScanView:
     """The object's points (`own`: indices into `points`) and the other points within `reach` of
-    `centre` (the rest cannot meet a gripper that close); the `shadows` of those of them more
-    than OCCLUDER_HEIGHT above the `support` (its height along `up`) are what they hide."""
+    `centre` (the rest cannot meet a gripper that close) but the sensor's `artefacts` (indices);
+    the `shadows` of those of them more than OCCLUDER_HEIGHT above the `support` (its height
+    along `up`) are what they hide."""
     mine = np.zeros(len(points), bool)
     mine[own] = True
+    ignored = mine.copy()
+    ignored[np.asarray(artefacts, int)] = True
     near = np.linalg.norm(points - np.asarray(centre, float), axis=1) <= reach
-    others = points[near & ~mine]
+    others = points[near & ~ignored]
     above = others @ np.asarray(up, float) > support + OCCLUDER_HEIGHT
     viewpoint = np.asarray(viewpoint, float)
     return ScanView(points[own], others, viewpoint,

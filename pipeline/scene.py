@@ -122,7 +122,8 @@ def process_segmented(scene: SegmentedScene, classifier,
         mass_centre = points.mean(axis=0) if len(decision.parts) > 1 else fit.primitive.translation
         view = scan_view(down.points, index, down.viewpoint, fit.primitive.translation,
                          gripper_reach(fit.primitive.dims, spec.gripper, spec.grasp_checks),
-                         segments.up, segments.support, spec.grasp_checks.occluded_depth)
+                         segments.up, segments.support, spec.grasp_checks.occluded_depth,
+                         segments.artefacts)
         chosen = choose_grasp(ranked_grasps(fit.primitive, segments.up, mass_centre, spec.gripper,
                                             down.viewpoint, segments.support),
                               view, spec.gripper, spec.grasp_checks)
@@ -146,6 +147,7 @@ def process_segmented(scene: SegmentedScene, classifier,
     result = {"source": down.source, "n_points": scene.n_points, "n_downsampled": len(down),
               "up": segments.up.tolist(), "up_from": segments.up_from,
               "background": {"n_points": len(segments.background)},
+              "artefacts": {"n_points": len(segments.artefacts)},
               "objects": objects, "timings_s": {k: round(v, 4) for k, v in timings.items()},
               "spec": asdict(spec)}
     return result, {"points": down.points, "object_of": object_of,

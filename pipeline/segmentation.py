@@ -4,10 +4,11 @@ Normals with their surface variation (PCL's curvature), Difference of Normals, E
 extraction and region growing with PCL's semantics, the thesis' background test (a cluster whose
 normals are mostly aligned is the support surface), and the split of touching objects at concave
 creases (after Stein et al.'s LCCP, 2014), and the joins of an object's pieces that an object in
-front of it cut apart or that the sensor lost the rim between.
+front of it cut apart or that the sensor lost the rim between; the points no surface gave (a
+time-of-flight camera's mixed pixels) set apart first.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -192,6 +193,9 @@ class SceneSpec:
     cut apart by that occluder (`join_occluded`). convex_gap, convex: objects farther apart than
     tolerance and closer than convex_gap whose nearest point pairs meet convexly, for at least the
     fraction `convex` of them, are one object whose rim the sensor lost (`join_convex`; 0: never).
+    min_density: a point with fewer others within normal_radius than this fraction of the
+    cloud's median count is a sensor artefact, no surface (0: none is); relative, so that a
+    sparser scan keeps its surfaces.
     no_support: what a cloud with no support surface is (a single object cut out of its scene):
     "camera", objects clustered from all its points with "up" from the depth camera's convention
     (`camera_up` at camera_pitch_deg, the cloud in the camera's optical frame), or "refuse";
@@ -219,6 +223,7 @@ class SceneSpec:
     hidden: float = 0.75
     convex_gap: float = 0.04
     convex: float = 0.6
+    min_density: float = 0.33
     no_support: str = "camera"
     camera_pitch_deg: float = 45.0
     support_side: float = 0.3
@@ -239,6 +244,7 @@ class SceneSpec:
         checks.count("min_background", self.min_background)
         checks.count("min_object", self.min_object)
         checks.count("min_piece", self.min_piece)
+        checks.fraction("min_density", self.min_density)
         if self.max_object is not None:
             checks.count("max_object", self.max_object)
             checks.ordered("min_object", self.min_object, "max_object", self.max_object)
@@ -258,19 +264,47 @@ class SceneSegments:
     support: float  # its plane's height along up (up . x on it)
     objects: list[np.ndarray]  # indices, largest first
     up_from: str = "plane"  # or "camera": no support surface (background empty, support lowest)
+    artefacts: np.ndarray = field(default_factory=lambda: np.zeros(0, int))  # indices
 
 
-def check_density(points: np.ndarray, normals: Normals, radius: float) -> None:
+def check_density(points: np.ndarray, radius: float) -> None:
     """Refuse a cloud most of whose points have no surface around them within `radius`: one in
     other units than metres (millimetres: every point is alone at 1 cm) or far sparser than the
     lengths preset expects, which no later stage could segment."""
-    alone = np.mean(~normals.vectors.any(axis=1))
+    alone = len(sparse_points(points, radius, 2)) / max(len(points), 1)
     if alone > 0.5:
         extent = " x ".join(f"{side:.3g}" for side in np.ptp(points, axis=0))
         raise InputError(
             f"{alone:.0%} of the points have fewer than 3 neighbours within normal_radius="
             f"{radius:g} m (the cloud spans {extent}): lengths are metres, so a cloud in "
             "millimetres needs units=mm; a sparser scan needs larger lengths (lengths=laser)")
+
+
+def sparse_points(points: np.ndarray, radius: float, least: int) -> np.ndarray:
+    """Indices of the points with fewer than `least` others within `radius`."""
+    import open3d as o3d
+
+    if not len(points) or not least:
+        return np.zeros(0, int)
+    cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points - points.mean(axis=0)))
+    _, dense = cloud.remove_radius_outlier(least, radius)
+    return np.setdiff1d(np.arange(len(points)), dense)
+
+
+DENSITY_SAMPLE = 2000  # points whose neighbours give a cloud's typical count
+
+
+def typical_neighbours(points: np.ndarray, radius: float) -> float:
+    """The median count of other points within `radius`, over DENSITY_SAMPLE of the points
+    (drawn the same way for the same cloud)."""
+    import open3d as o3d
+
+    centred = points - points.mean(axis=0)
+    tree = o3d.geometry.KDTreeFlann(o3d.geometry.PointCloud(o3d.utility.Vector3dVector(centred)))
+    sample = np.random.default_rng(0).choice(len(points), min(len(points), DENSITY_SAMPLE),
+                                             replace=False)
+    return float(np.median([tree.search_radius_vector_3d(centred[i], radius)[0] - 1
+                            for i in sample]))
 
 
 def segment_scene(points: np.ndarray, spec: SceneSpec = SceneSpec(),
@@ -280,15 +314,32 @@ def segment_scene(points: np.ndarray, spec: SceneSpec = SceneSpec(),
     on: `support_surface`), and objects as the clusters of what lies above its plane (fitted to
     it) but other planes as wide as a table, cut at concave creases, the pieces that rise
     min_height above it kept and those that an occluder cut apart or whose rim the sensor lost
-    joined again.
+    joined again. The sensor's artefacts, points with fewer others within normal_radius than
+    min_density of the cloud's typical count, are neither support nor object (normals zero).
 
     A cloud with no support surface (`spec.no_support`): refused, or one cut out of its scene, its
     objects clustered from all its points with "up" from the camera. A plane that carries nothing
     and whose shorter side is under `support_side` is no table but a face of such an object (a
     box's), the rest of which lies behind it.
     """
-    normals = estimate_normals(points, spec.normal_radius, viewpoint, max_neighbours=40)
-    check_density(points, normals, spec.normal_radius)
+    check_density(points, spec.normal_radius)
+    # Sensor artefacts: the points that no surface gave (speckle, and the mixed pixels a
+    # time-of-flight camera strews between an edge and what lies behind it), which would chain
+    # objects together, tilt the normals of the edges they hang from and block grasps.
+    least = round(spec.min_density * typical_neighbours(points, spec.normal_radius))
+    artefacts = sparse_points(points, spec.normal_radius, least)
+    kept = np.setdiff1d(np.arange(len(points)), artefacts)
+    normals = estimate_normals(points[kept], spec.normal_radius, viewpoint, max_neighbours=40)
+    found = _segment_surfaces(points[kept], normals, spec, viewpoint)
+    every = Normals(np.zeros((len(points), 3)), np.zeros(len(points)))
+    every.vectors[kept], every.curvature[kept] = normals.vectors, normals.curvature
+    return SceneSegments(every, kept[found.background], found.up, found.support,
+                         [kept[o] for o in found.objects], found.up_from, artefacts)
+
+
+def _segment_surfaces(points: np.ndarray, normals: Normals, spec: SceneSpec,
+                      viewpoint) -> SceneSegments:
+    """segment_scene on the points that are surfaces (its indices are theirs)."""
     large = coarse_normals(points, spec.don_radius, viewpoint)
     smooth = np.flatnonzero(np.linalg.norm(normals.vectors - large, axis=1) / 2 <= spec.don_max)
     found = support_surface(points, normals, smooth, spec)

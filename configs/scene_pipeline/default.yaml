@@ -23,6 +23,8 @@ scene:                # pipeline.segmentation.SceneSpec (and lengths/*.yaml)
   min_piece: 200              # points: smaller pieces stay with their neighbour
   hidden: 0.75        # pieces whose gap is this much hidden behind an occluder are one object
   convex: 0.6         # pieces whose nearest point pairs this much fold outward are one object
+  min_density: 0.33   # a point with fewer others within normal_radius than this share of the
+                      # cloud's median count is a sensor artefact (mixed pixels, speckle)
   no_support: camera  # a cloud with no support surface (a cut-out object): camera or refuse...
   camera_pitch_deg: 45.0  # ...camera: "up" is the optical frame's -y tilted toward the sensor by
                           # how far a tabletop robot's camera looks down

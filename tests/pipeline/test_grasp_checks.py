@@ -244,3 +244,7 @@ def test_a_scan_view_hides_what_lies_behind_the_points_above_the_support():
     # Only the third hides anything: the second lies on the support.
     sight = (points[2] - VIEWPOINT) / np.linalg.norm(points[2] - VIEWPOINT)
     assert np.allclose(view.hidden, points[2] + np.outer([0.01, 0.02, 0.03], sight))
+    # A sensor artefact is in no one's way and hides nothing.
+    clean = scan_view(points, np.array([0]), VIEWPOINT, points[0], reach=0.5, up=UP,
+                      support=0.0, occluded_depth=0.03, artefacts=[2])
+    assert np.array_equal(clean.others, points[1:2]) and len(clean.hidden) == 0

@@ -145,7 +145,7 @@ def test_a_scene_splits_into_its_table_and_objects():
     from pipeline.segmentation import SceneSpec, segment_scene
 
     rng = np.random.default_rng(0)
-    table = _plane(150, 1.2) + rng.normal(0, 5e-4, (22500, 3))
+    table = _plane(300, 1.2) + rng.normal(0, 5e-4, (90000, 3))  # 4 mm apart: a scan's voxels
     ball = _sphere(3000, 0.06, (0.2, 0.1, 0.06))
     ball = ball[ball[:, 2] > 0.005]
     box = _box_surface((-0.3, -0.2, 0.0), (-0.2, -0.05, 0.12))
@@ -241,6 +241,27 @@ def test_the_support_is_the_table_the_objects_rest_on_not_a_larger_wall_or_floor
         expected = np.arange(start, start + size)
         assert max(len(np.intersect1d(o, expected)) / len(np.union1d(o, expected))
                    for o in segments.objects) > 0.85
+
+
+@pytest.mark.parametrize("min_density, objects", [(0.33, 2), (0.0, 1)])
+def test_mixed_pixels_between_two_boxes_are_artefacts_not_a_bridge(min_density, objects):
+    """Streaks of the mixed pixels a time-of-flight camera gives at a depth edge (points 6 mm
+    apart along a line of sight) across the 3 cm between two boxes: dropped, the boxes are two
+    objects; kept (min_density=0), they chain the boxes into one."""
+    from pipeline.segmentation import SceneSpec, segment_scene
+
+    table = _plane(150, 0.6) + np.random.default_rng(0).normal(0, 5e-4, (22500, 3))
+    boxes = [_box_surface((x, -0.05, 0.0), (x + 0.1, 0.05, 0.1)) for x in (-0.1, 0.03)]
+    across = np.arange(0.006, 0.03, 0.006)
+    streaks = np.concatenate([np.c_[across, np.full(len(across), y), np.full(len(across), z)]
+                              for y, z in ((-0.04, 0.03), (0.0, 0.06), (0.04, 0.09))])
+    scene = np.concatenate([table, *boxes, streaks])
+    segments = segment_scene(scene, SceneSpec(min_density=min_density), (0, -1, 1.5))
+    assert len(segments.objects) == objects
+    if min_density:  # those over a centimetre from either box have no surface around them
+        middle = len(scene) - len(streaks) + np.flatnonzero(abs(streaks[:, 0] - 0.015) < 0.005)
+        assert len(middle) == 6 and np.isin(middle, segments.artefacts).all()
+        assert np.isin(segments.artefacts, np.arange(len(table))).sum() < 0.01 * len(table)
 
 
 def test_a_scene_in_millimetres_is_refused_naming_its_units():
