@@ -267,11 +267,27 @@ class SceneSegments:
     artefacts: np.ndarray = field(default_factory=lambda: np.zeros(0, int))  # indices
 
 
-def check_density(points: np.ndarray, radius: float) -> None:
-    """Refuse a cloud most of whose points have no surface around them within `radius`: one in
-    other units than metres (millimetres: every point is alone at 1 cm) or far sparser than the
-    lengths preset expects, which no later stage could segment."""
-    alone = len(sparse_points(points, radius, 2)) / max(len(points), 1)
+DENSITY_SAMPLE = 2000  # points whose neighbours tell a cloud's density
+
+
+def neighbour_sample(points: np.ndarray, radius: float) -> np.ndarray:
+    """How many other points lie within `radius` of each of DENSITY_SAMPLE of the points (drawn
+    the same way for the same cloud)."""
+    import open3d as o3d
+
+    centred = points - points.mean(axis=0) if len(points) else points
+    tree = o3d.geometry.KDTreeFlann(o3d.geometry.PointCloud(o3d.utility.Vector3dVector(centred)))
+    sample = np.random.default_rng(0).choice(len(points), min(len(points), DENSITY_SAMPLE),
+                                             replace=False)
+    return np.array([tree.search_radius_vector_3d(centred[i], radius)[0] - 1 for i in sample],
+                    int)
+
+
+def check_density(points: np.ndarray, counts: np.ndarray, radius: float) -> None:
+    """Refuse a cloud most of whose points have no surface around them within `radius` (`counts`:
+    `neighbour_sample`'s): one in other units than metres (millimetres: every point is alone at
+    1 cm) or far sparser than the lengths preset expects, which no later stage could segment."""
+    alone = float(np.mean(counts < 2)) if len(counts) else 0.0
     if alone > 0.5:
         extent = " x ".join(f"{side:.3g}" for side in np.ptp(points, axis=0))
         raise InputError(
@@ -291,22 +307,6 @@ def sparse_points(points: np.ndarray, radius: float, least: int) -> np.ndarray:
     return np.setdiff1d(np.arange(len(points)), dense)
 
 
-DENSITY_SAMPLE = 2000  # points whose neighbours give a cloud's typical count
-
-
-def typical_neighbours(points: np.ndarray, radius: float) -> float:
-    """The median count of other points within `radius`, over DENSITY_SAMPLE of the points
-    (drawn the same way for the same cloud)."""
-    import open3d as o3d
-
-    centred = points - points.mean(axis=0)
-    tree = o3d.geometry.KDTreeFlann(o3d.geometry.PointCloud(o3d.utility.Vector3dVector(centred)))
-    sample = np.random.default_rng(0).choice(len(points), min(len(points), DENSITY_SAMPLE),
-                                             replace=False)
-    return float(np.median([tree.search_radius_vector_3d(centred[i], radius)[0] - 1
-                            for i in sample]))
-
-
 def segment_scene(points: np.ndarray, spec: SceneSpec = SceneSpec(),
                   viewpoint=(0.0, 0.0, 0.0)) -> SceneSegments:
     """Difference of Normals, Euclidean clusters of the smooth points, the support surface as the
@@ -322,11 +322,12 @@ def segment_scene(points: np.ndarray, spec: SceneSpec = SceneSpec(),
     and whose shorter side is under `support_side` is no table but a face of such an object (a
     box's), the rest of which lies behind it.
     """
-    check_density(points, spec.normal_radius)
+    counts = neighbour_sample(points, spec.normal_radius)
+    check_density(points, counts, spec.normal_radius)
     # Sensor artefacts: the points that no surface gave (speckle, and the mixed pixels a
     # time-of-flight camera strews between an edge and what lies behind it), which would chain
     # objects together, tilt the normals of the edges they hang from and block grasps.
-    least = round(spec.min_density * typical_neighbours(points, spec.normal_radius))
+    least = round(spec.min_density * float(np.median(counts))) if len(counts) else 0
     artefacts = sparse_points(points, spec.normal_radius, least)
     kept = np.setdiff1d(np.arange(len(points)), artefacts)
     normals = estimate_normals(points[kept], spec.normal_radius, viewpoint, max_neighbours=40)
