@@ -125,9 +125,8 @@ def scan_view(points: np.ndarray, own: np.ndarray, viewpoint, centre, reach: flo
     `centre` (the rest cannot meet a gripper that close) but the sensor's `artefacts` (indices);
     the `shadows` of those of them more than OCCLUDER_HEIGHT above the `support` (its height
     along `up`) are what they hide."""
-    mine = np.zeros(len(points), bool)
-    mine[own] = True
-    ignored = mine.copy()
+    ignored = np.zeros(len(points), bool)
+    ignored[own] = True
     ignored[np.asarray(artefacts, int)] = True
     near = np.linalg.norm(points - np.asarray(centre, float), axis=1) <= reach
     others = points[near & ~ignored]

@@ -356,10 +356,11 @@ def _segment_surfaces(points: np.ndarray, normals: Normals, spec: SceneSpec,
         raise InputError("no support surface: no smooth cluster has "
                          f">= {spec.aligned:.0%} aligned normals")
     up = camera_up(spec.camera_pitch_deg)
-    height = points @ up - np.min(points @ up)
-    objects = scene_objects(points, normals, np.arange(len(points)), height, spec, viewpoint)
-    return SceneSegments(normals, np.empty(0, int), up, float(np.min(points @ up)), objects,
-                         "camera")
+    along = points @ up
+    support = float(along.min())  # what the object rests on, if anything
+    objects = scene_objects(points, normals, np.arange(len(points)), along - support, spec,
+                            viewpoint)
+    return SceneSegments(normals, np.empty(0, int), up, support, objects, "camera")
 
 
 def support_surface(points: np.ndarray, normals: Normals, smooth: np.ndarray, spec: SceneSpec
