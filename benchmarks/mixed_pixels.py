@@ -16,13 +16,12 @@ scores them.
 """
 
 import argparse
-import csv
 import sys
 from pathlib import Path
 
 import numpy as np
 
-from evaluation.labels import read_manifest
+from evaluation.labels import derive_manifest
 from pipeline import checks
 from shapes import InputError
 from shapes.atomic import atomic_path
@@ -114,32 +113,20 @@ def main() -> None:
         checks.fraction("rate", args.rate)
         checks.count("width", args.width)
         checks.count("seed", args.seed, least=0)
-        manifest = read_manifest(args.manifest)
-        rows, done = [], set()
-        for item in manifest.objects:
-            relative = item.cloud.relative_to(args.manifest.parent)
-            try:
-                image, labels = organized(item.cloud)
-            except InputError as error:
-                print(f"skipped: {error}")
-                continue
-            if relative not in done:
-                rng = np.random.default_rng([args.seed, len(done)])
-                extra = mixed_pixels(image, rng, args.rate, args.width)
-                write_scene(args.out / relative, image, labels, extra)
-                done.add(relative)
-                print(f"{relative}: {len(extra)} mixed pixels")
-            rows.append({"cloud": str(relative), "labels": item.labels_text,
-                         "class": item.kind, "note": item.note})
-        if not rows:
-            raise InputError(f"{args.manifest}: no organized cloud with labels")
-        with atomic_path(args.out / "manifest.csv") as tmp, open(tmp, "w", newline="") as file:
-            writer = csv.DictWriter(file, ["cloud", "labels", "class", "note"])
-            writer.writeheader()
-            writer.writerows(rows)
+        written = []
+
+        def write(source: Path, target: Path) -> str:
+            image, labels = organized(source)
+            rng = np.random.default_rng([args.seed, len(written)])
+            extra = mixed_pixels(image, rng, args.rate, args.width)
+            write_scene(target, image, labels, extra)
+            written.append(target)
+            return f"{len(extra)} mixed pixels"
+
+        manifest = derive_manifest(args.manifest, args.out, write)
     except InputError as error:
         sys.exit(f"error: {error}")
-    print(f"python evaluate.py real={args.out / 'manifest.csv'}")
+    print(f"python evaluate.py real={manifest}")
 
 
 if __name__ == "__main__":

@@ -32,7 +32,7 @@ from pipeline import checks
 from pipeline.classify import classify_object, load_classifier, up_frame
 from pipeline.io import Cloud, in_metres, read_cloud
 from pipeline.scene import PipelineSpec, SegmentedScene, downsample, process_segmented, segment
-from pipeline.segmentation import camera_up
+from pipeline.segmentation import cloud_frame, facing_position, frame_up
 from shapes import InputError
 from shapes.dataset import load_split
 from shapes.kinds import OPEN_SET_CLASSES
@@ -42,7 +42,7 @@ class SceneCache:
     """Clouds read and downsampled once, as the pipeline does, and each scene segmented once."""
 
     def __init__(self, spec: PipelineSpec):
-        self.spec, self.camera_up = spec, camera_up(spec.scene.camera_pitch_deg)
+        self.spec = spec
         self._clouds: dict = {}
         self._segmented: dict = {}
 
@@ -64,22 +64,29 @@ class SceneCache:
             raise found
         return found
 
-    def up(self, path, labels: tuple[int, int] | None) -> tuple[np.ndarray, str]:
-        """The scene's "up" and where it came from: its support plane's normal ("plane"), or
-        the camera's convention ("camera") when the cloud has no support plane or the object is
-        the whole cloud (labels None: a single object cut out of its scene)."""
-        if labels is None:
-            return self.camera_up, "camera"
-        try:
-            segments = self.segmented(path, self.cloud(path)).segments
-        except InputError:
-            return self.camera_up, "camera"
-        return segments.up, segments.up_from
+    def frame(self, path, labels: tuple[int, int] | None) -> tuple[np.ndarray, str, np.ndarray]:
+        """The scene's "up", where it came from and the viewpoint its normals face: its support
+        plane's normal ("plane"), or its frame's (`frame_up`: "camera" or "z_up") when the cloud
+        has no support plane or the object is the whole cloud (labels None: a single object cut
+        out of its scene)."""
+        cloud = self.cloud(path)
+        if labels is not None:
+            try:
+                segments = self.segmented(path, cloud).segments
+                return segments.up, segments.up_from, segments.viewpoint
+            except InputError:
+                pass
+        scene = self.spec.scene
+        frame = cloud_frame(cloud.points, cloud.viewpoint, scene.frame)
+        up, viewpoint = frame_up(frame, scene.camera_pitch_deg), cloud.viewpoint
+        if frame == "z_up" and not np.any(viewpoint):  # no sensor position recorded
+            viewpoint = facing_position(cloud.points, [], up, scene.normal_radius)
+        return up, frame, viewpoint
 
     def upright(self, path, labels: tuple[int, int] | None) -> np.ndarray:
         """The object's points (labels as in a manifest) in the frame of its scene's "up"."""
         cloud = self.cloud(path)
-        up, _ = self.up(path, labels)
+        up = self.frame(path, labels)[0]
         return cloud.points[object_points(cloud, labels)] @ up_frame(up).T
 
 
@@ -140,9 +147,9 @@ def classify_objects(objects: list[LabelledObject], classifier, cache: SceneCach
             index = object_points(cloud, item.labels)
             if len(index) < 2:
                 raise InputError(f"{item.cloud}: {len(index)} point in labels {item.labels_text}")
-            up, up_from = cache.up(item.cloud, item.labels)
+            up, up_from, viewpoint = cache.frame(item.cloud, item.labels)
             decision = classify_object(cloud.points[index], up, classifier, cache.spec.parts,
-                                       cloud.viewpoint)
+                                       viewpoint)
         except InputError as error:
             problems.append(f"{item.cloud.name} {item.labels_text}: {error}")
             continue

@@ -5,7 +5,7 @@ objects: the points of a cloud whose per-point `label` lies in LO..HI, or `all` 
 """
 
 import csv
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -79,6 +79,45 @@ def read_manifest(path) -> Manifest:
                 if cloud:
                     incomplete.add(path.parent / cloud)
     return Manifest(objects, problems, frozenset(incomplete))
+
+
+def write_manifest(path, objects: list[LabelledObject]) -> None:
+    """The objects as a manifest at `path` (written whole or not at all), each cloud's path
+    relative to its folder."""
+    from shapes.atomic import atomic_path
+
+    path = Path(path)
+    with atomic_path(path) as tmp, open(tmp, "w", newline="") as file:
+        writer = csv.DictWriter(file, ["cloud", "labels", "class", "note"])
+        writer.writeheader()
+        writer.writerows({"cloud": str(item.cloud.relative_to(path.parent)),
+                          "labels": item.labels_text, "class": item.kind, "note": item.note}
+                         for item in objects)
+
+
+def derive_manifest(path, out, write_cloud, suffix: str | None = None) -> Path:
+    """The manifest at `path` copied into the folder `out` with each of its clouds replaced by
+    `write_cloud(source, target)`'s (called once per cloud, its message printed; `suffix`
+    replaces the clouds' own); a cloud it refuses with an InputError is skipped, with its rows.
+    Returns the new manifest's path; InputError where no row is left."""
+    path, out = Path(path), Path(out)
+    rows, written, skipped = [], set(), set()
+    for item in read_manifest(path).objects:
+        relative = item.cloud.relative_to(path.parent)
+        target = out / (relative.with_suffix(suffix) if suffix else relative)
+        if item.cloud not in written | skipped:
+            try:
+                print(f"{relative}: {write_cloud(item.cloud, target)}")
+                written.add(item.cloud)
+            except InputError as error:
+                print(f"skipped: {error}")
+                skipped.add(item.cloud)
+        if item.cloud in written:
+            rows.append(replace(item, cloud=target))
+    if not rows:
+        raise InputError(f"{path}: no cloud left to write")
+    write_manifest(out / "manifest.csv", rows)
+    return out / "manifest.csv"
 
 
 def object_points(cloud, labels: tuple[int, int] | None) -> np.ndarray:

@@ -35,6 +35,8 @@ from shapes import InputError
 from shapes.atomic import write_json
 
 UNSAFE = re.compile(r"[^A-Za-z0-9._+-]")
+CUTOUT_NOTES = {"camera": " (no support surface: up from the camera)",
+                "z_up": " (no support surface: up is the cloud's z axis)"}
 MAX_NAME = 100  # characters: many merged views must not pass the file system's 255 bytes
 
 
@@ -109,8 +111,7 @@ def main(config: DictConfig) -> None:
             result, arrays = process_scene(cloud, classifier, spec)
             write_outputs(folder, result, arrays)
             found = ", ".join(f"{o['class']} ({o['confidence']:.2f})" for o in result["objects"])
-            camera = result["up_from"] == "camera"
-            note = " (no support surface: up from the camera)" if camera else ""
+            note = CUTOUT_NOTES.get(result["up_from"], "")
             print(f"{name}: {found or 'no objects'}{note}")
         except InputError as error:
             failed += 1

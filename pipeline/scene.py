@@ -108,7 +108,8 @@ def process_segmented(scene: SegmentedScene, classifier,
         object_of[index] = number
         points = down.points[index]
         tick = time.perf_counter()
-        decision = classify_object(points, segments.up, classifier, spec.parts, down.viewpoint)
+        decision = classify_object(points, segments.up, classifier, spec.parts,
+                                   segments.viewpoint)
         times["classification"] += time.perf_counter() - tick
         tick = time.perf_counter()
         kind = RECOVERY_KIND if decision.label == UNKNOWN else decision.label
@@ -120,12 +121,12 @@ def process_segmented(scene: SegmentedScene, classifier,
         tick = time.perf_counter()
         # Several parts: the grasp goes through the whole object's centre, not the fitted part's.
         mass_centre = points.mean(axis=0) if len(decision.parts) > 1 else fit.primitive.translation
-        view = scan_view(down.points, index, down.viewpoint, fit.primitive.translation,
+        view = scan_view(down.points, index, segments.viewpoint, fit.primitive.translation,
                          gripper_reach(fit.primitive.dims, spec.gripper, spec.grasp_checks),
                          segments.up, segments.support, spec.grasp_checks.occluded_depth,
                          segments.artefacts)
         chosen = choose_grasp(ranked_grasps(fit.primitive, segments.up, mass_centre, spec.gripper,
-                                            down.viewpoint, segments.support),
+                                            segments.viewpoint, segments.support),
                               view, spec.gripper, spec.grasp_checks)
         times["grasping"] += time.perf_counter() - tick
         objects.append({
@@ -146,6 +147,7 @@ def process_segmented(scene: SegmentedScene, classifier,
     timings = scene.timings | times
     result = {"source": down.source, "n_points": scene.n_points, "n_downsampled": len(down),
               "up": segments.up.tolist(), "up_from": segments.up_from,
+              "viewpoint": segments.viewpoint.tolist(),
               "background": {"n_points": len(segments.background)},
               "artefacts": {"n_points": len(segments.artefacts)},
               "objects": objects, "timings_s": {k: round(v, 4) for k, v in timings.items()},

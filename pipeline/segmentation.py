@@ -16,7 +16,13 @@ from pipeline import checks
 from pipeline.io import voxel_centroids
 from shapes import InputError
 
-NO_SUPPORT = ("camera", "refuse")
+NO_SUPPORT = ("cutout", "refuse")
+FRAMES = ("auto", "camera", "z_up")
+# A depth camera sees nothing farther than this from its optical axis (Kinect: 35 degrees at the
+# image's corners, the widest time-of-flight modes 60): points beyond it are in another frame.
+SENSOR_HALF_FOV_DEG = 75.0
+SENSOR_MIN_RANGE = 0.05  # m: no depth camera measures nearer (Kinect: 0.5, the nearest 0.07)
+SENSOR_DISTANCE = 1.0  # m: where a cloud with no sensor position is taken to be seen from
 
 
 @dataclass(frozen=True)
@@ -196,11 +202,14 @@ class SceneSpec:
     min_density: a point with fewer others within normal_radius than this fraction of the
     cloud's median count is a sensor artefact, no surface (0: none is); relative, so that a
     sparser scan keeps its surfaces.
-    no_support: what a cloud with no support surface is (a single object cut out of its scene):
-    "camera", objects clustered from all its points with "up" from the depth camera's convention
-    (`camera_up` at camera_pitch_deg, the cloud in the camera's optical frame), or "refuse";
-    support_side: with "camera", a plane that carries no object and is narrower than this is a
-    face of such an object, not an empty table.
+    frame: the cloud's frame (`cloud_frame`): "camera", a depth camera's optical frame, "up" at
+    camera_pitch_deg (`camera_up`); "z_up", a world frame with z up (ROS's REP 103), the sensor
+    where the cloud says or, where it says nothing, where its surfaces face (`facing_position`);
+    "auto", the camera's where a camera at the viewpoint can have seen the points, z_up's where
+    not. no_support: what a cloud with no support surface is: "cutout", a single object cut out
+    of its scene, its objects clustered from all its points with "up" from its frame, or
+    "refuse"; support_side: with "cutout", a plane that carries no object and is narrower than
+    this is a face of such an object, not an empty table.
     """
 
     normal_radius: float = 0.01
@@ -224,7 +233,8 @@ class SceneSpec:
     convex_gap: float = 0.04
     convex: float = 0.6
     min_density: float = 0.33
-    no_support: str = "camera"
+    frame: str = "auto"
+    no_support: str = "cutout"
     camera_pitch_deg: float = 45.0
     support_side: float = 0.3
 
@@ -249,6 +259,7 @@ class SceneSpec:
             checks.count("max_object", self.max_object)
             checks.ordered("min_object", self.min_object, "max_object", self.max_object)
         checks.flag("split", self.split)
+        checks.choice("frame", self.frame, FRAMES)
         checks.choice("no_support", self.no_support, NO_SUPPORT)
         checks.number("camera_pitch_deg", self.camera_pitch_deg)
         if not 0 <= self.camera_pitch_deg <= 90:
@@ -263,8 +274,10 @@ class SceneSegments:
     up: np.ndarray  # its normal, toward the sensor's side
     support: float  # its plane's height along up (up . x on it)
     objects: list[np.ndarray]  # indices, largest first
-    up_from: str = "plane"  # or "camera": no support surface (background empty, support lowest)
+    # or, with no support surface (background empty, support lowest), "camera" or "z_up"
+    up_from: str = "plane"
     artefacts: np.ndarray = field(default_factory=lambda: np.zeros(0, int))  # indices
+    viewpoint: np.ndarray = field(default_factory=lambda: np.zeros(3))  # the normals face it
 
 
 DENSITY_SAMPLE = 2000  # points whose neighbours tell a cloud's density
@@ -318,9 +331,11 @@ def segment_scene(points: np.ndarray, spec: SceneSpec = SceneSpec(),
     min_density of the cloud's typical count, are neither support nor object (normals zero).
 
     A cloud with no support surface (`spec.no_support`): refused, or one cut out of its scene, its
-    objects clustered from all its points with "up" from the camera. A plane that carries nothing
-    and whose shorter side is under `support_side` is no table but a face of such an object (a
-    box's), the rest of which lies behind it.
+    objects clustered from all its points with "up" from its frame (`frame_up`). A plane that
+    carries nothing and whose shorter side is under `support_side` is no table but a face of such
+    an object (a box's), the rest of which lies behind it. The normals face the sensor at
+    `viewpoint`; where none can have been there (`_no_sensor_there`), they face the one that
+    `facing_position` puts where the surfaces face. `SceneSegments.viewpoint` gives which.
     """
     counts = neighbour_sample(points, spec.normal_radius)
     check_density(points, counts, spec.normal_radius)
@@ -330,17 +345,40 @@ def segment_scene(points: np.ndarray, spec: SceneSpec = SceneSpec(),
     least = round(spec.min_density * float(np.median(counts))) if len(counts) else 0
     artefacts = sparse_points(points, spec.normal_radius, least)
     kept = np.setdiff1d(np.arange(len(points)), artefacts)
-    normals = estimate_normals(points[kept], spec.normal_radius, viewpoint, max_neighbours=40)
-    found = _segment_surfaces(points[kept], normals, spec, viewpoint)
+    surfaces, viewpoint = points[kept], np.asarray(viewpoint, float)
+    frame = cloud_frame(surfaces, viewpoint, spec.frame)
+    found = _segment_surfaces(surfaces, spec, viewpoint, frame)
+    up = _no_sensor_there(surfaces, found, frame, viewpoint, spec)
+    if up is not None:  # seen from where the surfaces face: the whole cloud's, then its objects'
+        first = _segment_surfaces(surfaces, spec,
+                                  facing_position(surfaces, [], up, spec.normal_radius), frame)
+        viewpoint = facing_position(surfaces, first.objects, first.up, spec.normal_radius)
+        found = _segment_surfaces(surfaces, spec, viewpoint, frame)
     every = Normals(np.zeros((len(points), 3)), np.zeros(len(points)))
-    every.vectors[kept], every.curvature[kept] = normals.vectors, normals.curvature
+    every.vectors[kept], every.curvature[kept] = found.normals.vectors, found.normals.curvature
     return SceneSegments(every, kept[found.background], found.up, found.support,
-                         [kept[o] for o in found.objects], found.up_from, artefacts)
+                         [kept[o] for o in found.objects], found.up_from, artefacts, viewpoint)
 
 
-def _segment_surfaces(points: np.ndarray, normals: Normals, spec: SceneSpec,
-                      viewpoint) -> SceneSegments:
-    """segment_scene on the points that are surfaces (its indices are theirs)."""
+def _no_sensor_there(points: np.ndarray, found: SceneSegments, frame: str, viewpoint,
+                     spec: SceneSpec) -> np.ndarray | None:
+    """Where `viewpoint` can be no sensor's, the "up" above which one must have been: z for a
+    world frame that records no sensor position (the origin), the support's far side where the
+    viewpoint lies beneath it (`under_support`: a world frame's origin under the table); None
+    where it may be the sensor's."""
+    if frame == "z_up" and not np.any(viewpoint):
+        return np.array([0.0, 0.0, 1.0])
+    if found.up_from == "plane" and under_support(points, found, spec.min_object,
+                                                  spec.min_height):
+        return -found.up
+    return None
+
+
+def _segment_surfaces(points: np.ndarray, spec: SceneSpec, viewpoint, frame: str
+                      ) -> SceneSegments:
+    """segment_scene on the points that are surfaces (its indices are theirs), seen from
+    `viewpoint`."""
+    normals = estimate_normals(points, spec.normal_radius, viewpoint, max_neighbours=40)
     large = coarse_normals(points, spec.don_radius, viewpoint)
     smooth = np.flatnonzero(np.linalg.norm(normals.vectors - large, axis=1) / 2 <= spec.don_max)
     found = support_surface(points, normals, smooth, spec)
@@ -355,12 +393,12 @@ def _segment_surfaces(points: np.ndarray, normals: Normals, spec: SceneSpec,
     elif spec.no_support == "refuse":
         raise InputError("no support surface: no smooth cluster has "
                          f">= {spec.aligned:.0%} aligned normals")
-    up = camera_up(spec.camera_pitch_deg)
+    up = frame_up(frame, spec.camera_pitch_deg)
     along = points @ up
     support = float(along.min())  # what the object rests on, if anything
     objects = scene_objects(points, normals, np.arange(len(points)), along - support, spec,
                             viewpoint)
-    return SceneSegments(normals, np.empty(0, int), up, support, objects, "camera")
+    return SceneSegments(normals, np.empty(0, int), up, support, objects, frame)
 
 
 def support_surface(points: np.ndarray, normals: Normals, smooth: np.ndarray, spec: SceneSpec
@@ -438,6 +476,65 @@ def shorter_side(points: np.ndarray) -> float:
     standard deviation along its second principal axis (a square's in every direction)."""
     spread = np.linalg.svd(points - points.mean(axis=0), compute_uv=False)[1]
     return float(np.sqrt(12 / len(points)) * spread)
+
+
+def cloud_frame(points: np.ndarray, viewpoint, frame: str) -> str:
+    """`frame`, "camera" or "z_up"; for "auto" the camera's where a camera at the `viewpoint`
+    can have seen the points (`in_camera_view`), z_up's otherwise."""
+    if frame == "auto":
+        return "camera" if in_camera_view(points, viewpoint) else "z_up"
+    return frame
+
+
+def in_camera_view(points: np.ndarray, viewpoint) -> bool:
+    """Whether 99 % of the points lie within SENSOR_HALF_FOV_DEG of the optical axis (z) from
+    the `viewpoint` and at least SENSOR_MIN_RANGE from it, as a depth camera there sees them in
+    its own frame (an object standing on its frame's origin or re-centred on it, or far out in a
+    map or a robot's base frame, does not)."""
+    rays = np.asarray(points, float) - np.asarray(viewpoint, float)
+    lengths = np.maximum(np.linalg.norm(rays, axis=1), 1e-12)
+    off_axis = np.degrees(np.arccos(np.clip(rays[:, 2] / lengths, -1, 1)))
+    return bool(np.percentile(off_axis, 99) <= SENSOR_HALF_FOV_DEG
+                and np.percentile(lengths, 1) >= SENSOR_MIN_RANGE)
+
+
+def under_support(points: np.ndarray, found: SceneSegments, least: int,
+                  min_height: float) -> bool:
+    """Whether the viewpoint lies beneath the support surface: nothing rises above it within its
+    extent, and at least `least` points lie beneath (a sensor there would have seen them
+    through the table: it was the origin of a world frame under the table)."""
+    table = points[found.background]
+    centre = table.mean(axis=0)
+    axes = np.linalg.svd(table - centre, full_matrices=False)[2][:2]
+    extent = (table - centre) @ axes.T
+    across = (points - centre) @ axes.T
+    within = np.all((across >= extent.min(axis=0)) & (across <= extent.max(axis=0)), axis=1)
+    height = points[within] @ found.up - found.support
+    return np.sum(height > min_height) < least <= np.sum(height < -min_height)
+
+
+def facing_position(points: np.ndarray, objects: list[np.ndarray], up, radius: float
+                    ) -> np.ndarray:
+    """Where a sensor that saw the points stood, taken SENSOR_DISTANCE from the `objects'`
+    centre (indices into `points`; none: all the points as one) and 45 degrees above the side
+    their surfaces face: across `up`, the sum of each object's normals turned away from its own
+    centre (a view sees the side of an object that faces it)."""
+    up = np.asarray(up, float) / np.linalg.norm(up)
+    objects = objects or [np.arange(len(points))]
+    outward = np.zeros(3)
+    for index in objects:
+        own = points[index]
+        outward -= estimate_normals(own, radius, own.mean(axis=0), max_neighbours=40
+                                    ).vectors.sum(axis=0)
+    seen = np.concatenate(objects)
+    across = outward - (outward @ up) * up
+    direction = across / max(np.linalg.norm(across), 1e-12) + up
+    return points[seen].mean(axis=0) + SENSOR_DISTANCE * direction / np.linalg.norm(direction)
+
+
+def frame_up(frame: str, pitch_deg: float) -> np.ndarray:
+    """"Up" in a cloud with no support surface: the camera's convention (`camera_up`) or z."""
+    return camera_up(pitch_deg) if frame == "camera" else np.array([0.0, 0.0, 1.0])
 
 
 def camera_up(pitch_deg: float) -> np.ndarray:

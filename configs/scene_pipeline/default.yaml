@@ -25,9 +25,12 @@ scene:                # pipeline.segmentation.SceneSpec (and lengths/*.yaml)
   convex: 0.6         # pieces whose nearest point pairs this much fold outward are one object
   min_density: 0.33   # a point with fewer others within normal_radius than this share of the
                       # cloud's median count is a sensor artefact (mixed pixels, speckle)
-  no_support: camera  # a cloud with no support surface (a cut-out object): camera or refuse...
-  camera_pitch_deg: 45.0  # ...camera: "up" is the optical frame's -y tilted toward the sensor by
-                          # how far a tabletop robot's camera looks down
+  frame: auto        # the cloud's: camera (optical), z_up (a world frame) or auto (camera where
+                     # a camera at its viewpoint can have seen its points)
+  no_support: cutout # a cloud with no support surface: an object cut out of its scene, "up"
+                     # from its frame, or refuse
+  camera_pitch_deg: 45.0  # camera frame, no support: "up" is the optical frame's -y tilted toward
+                          # the sensor by how far a tabletop robot's camera looks down
 parts:                # pipeline.classify.PartSpec: region growing and the confidence loop
   neighbours: 30      # PCL's number of neighbours...
   smoothness_deg: 8.0 # ...whose normals within this angle join a part...

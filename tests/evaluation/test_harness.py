@@ -41,3 +41,32 @@ def test_a_manifest_cloud_in_millimetres_is_read_in_metres(tmp_path):
     millimetres = SceneCache(PipelineSpec(units="mm", voxel_size=1e-6)).cloud(tmp_path / "scan.pcd")
     assert len(metres) == len(millimetres) == 5
     assert np.allclose(millimetres.points, metres.points / 1000)
+
+
+def test_a_cut_out_object_takes_up_and_viewpoint_from_its_frame(tmp_path):
+    from pipeline.io import write_ply
+    from pipeline.segmentation import camera_up
+    from tests.pipeline.test_segmentation import _in_camera_frame, _sphere
+
+    ball = _sphere(3000, 0.05, (0, 0, 0.05))
+    seen = _in_camera_frame(ball)[:, 2] < 0.8  # the half facing a camera at -y, above
+    write_ply(tmp_path / "camera.ply", _in_camera_frame(ball)[seen])
+    write_ply(tmp_path / "world.ply", ball[seen])  # on its world frame's origin, z up
+    cache = SceneCache(PipelineSpec())
+    up, frame, viewpoint = cache.frame(tmp_path / "camera.ply", None)
+    assert frame == "camera" and np.allclose(up, camera_up(45.0)) and not np.any(viewpoint)
+    up, frame, viewpoint = cache.frame(tmp_path / "world.ply", None)
+    assert frame == "z_up" and np.allclose(up, [0, 0, 1])
+    assert viewpoint[2] > 0.5 and viewpoint[1] < 0  # above it, on the camera's side
+
+
+def test_a_written_manifest_reads_back_as_its_objects(tmp_path):
+    from evaluation.labels import LabelledObject, write_manifest
+
+    objects = [LabelledObject(tmp_path / "scenes" / "a.pcd", (20, 29), "cube", "boxes"),
+               LabelledObject(tmp_path / "b.pcd", None, "other", "a bowl, cut out")]
+    write_manifest(tmp_path / "manifest.csv", objects)
+    read = read_manifest(tmp_path / "manifest.csv")
+    assert read.objects == objects and read.problems == []
+    lines = (tmp_path / "manifest.csv").read_text().splitlines()
+    assert lines[1] == "scenes/a.pcd,20-29,cube,boxes"

@@ -94,9 +94,11 @@ def test_an_object_rejected_whole_takes_the_class_of_its_accepted_parts():
 
 def test_a_rejected_object_goes_to_recovery_flagged_in_the_result():
     points = _plates()
-    scene = SegmentedScene(Cloud(points, {}, np.array([0.1, -1, 1]), "plates"),
+    viewpoint = np.array([0.1, -1, 1])
+    scene = SegmentedScene(Cloud(points, {}, viewpoint, "plates"),
                            SceneSegments(None, np.array([], int), np.array([0.0, 0, 1]), 0.0,
-                                         [np.arange(len(points))]), len(points), {})
+                                         [np.arange(len(points))], viewpoint=viewpoint),
+                           len(points), {})
     small = Fake(limit=10_000, accept_limit=10)
     [item] = process_segmented(scene, small)[0]["objects"]
     assert (item["class"], item["recovery"], item["rejected"], item["score"]) == (

@@ -27,7 +27,10 @@ def test_a_folder_of_scenes_gives_a_result_per_scene(tmp_path):
     write_ply(scenes / "table.ply", scene)
     ball = _in_camera_frame(_sphere(3000, 0.05, (0, 0, 0.05)))
     centre = _in_camera_frame(np.array([[0, 0, 0.05]]))
-    write_ply(scenes / "cutout.ply", ball[np.sum((ball - centre) * ball, axis=1) < 0])  # seen
+    seen = np.sum((ball - centre) * ball, axis=1) < 0
+    write_ply(scenes / "cutout.ply", ball[seen])
+    # The same view in a world frame (z up, the ball at its origin), where no camera could be.
+    write_ply(scenes / "world.ply", _sphere(3000, 0.05, (0, 0, 0.05))[seen])
     (scenes / "table.xyz").write_text("nan nan nan\n")  # the same stem: a folder of its own
     (scenes / "broken.pcd").write_text("not a cloud")
     for name in ("...pcd", "..pcd"):  # stems `..` and `.`: still folders inside the run
@@ -35,12 +38,14 @@ def test_a_folder_of_scenes_gives_a_result_per_scene(tmp_path):
     run = tmp_path / "run"
     result = run_module("pipeline", f"input={scenes}", f"hydra.run.dir={run}", cwd=tmp_path)
     assert result.returncode == 0, result.stderr
-    assert result.stdout.splitlines()[-1] == "6 scenes: 2 done, 4 failed"
+    assert result.stdout.splitlines()[-1] == "7 scenes: 3 done, 4 failed"
     assert "cutout: sphere" in result.stdout and "(no support surface: up from the camera)" in \
         result.stdout
+    assert "world: sphere" in result.stdout and "(no support surface: up is the cloud's z axis)" \
+        in result.stdout
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run", "scenes"]
     assert sorted(p.name for p in run.iterdir() if p.name != ".hydra") == [
-        "broken", "cutout", "scene_pcd", "scene_pcd_2", "table_ply", "table_xyz"]
+        "broken", "cutout", "scene_pcd", "scene_pcd_2", "table_ply", "table_xyz", "world"]
     good = json.loads((run / "table_ply" / "result.json").read_text())
     assert len(good["objects"]) == 2
     for item in good["objects"]:
@@ -51,6 +56,8 @@ def test_a_folder_of_scenes_gives_a_result_per_scene(tmp_path):
     assert {"up", "background", "timings_s"} <= set(good) and good["up_from"] == "plane"
     cutout = json.loads((run / "cutout" / "result.json").read_text())
     assert cutout["up_from"] == "camera" and len(cutout["objects"]) == 1
+    world = json.loads((run / "world" / "result.json").read_text())
+    assert world["up_from"] == "z_up" and world["up"] == [0, 0, 1]
     for name in ("segments.ply", "primitives.ply", "grasps.ply", "preview.png", "scene.html"):
         assert (run / "table_ply" / name).stat().st_size > 0
     for name, reason in (("broken", "no points could be read"), ("table_xyz", "NaN or infinite"),
@@ -76,7 +83,8 @@ def test_a_run_with_no_scene_done_fails(tmp_path):
     ("voxel_size=abc", "voxel_size must be a number, got 'abc'"),
     ("merge=maybe", "merge must be true or false, got 'maybe'"),
     ("units=inch", "units must be one of m, cm, mm, got 'inch'"),
-    ("scene.no_support=guess", "scene.no_support must be one of camera, refuse, got 'guess'"),
+    ("scene.no_support=guess", "scene.no_support must be one of cutout, refuse, got 'guess'"),
+    ("scene.frame=y_up", "scene.frame must be one of auto, camera, z_up, got 'y_up'"),
 ])
 @pytest.mark.slow
 def test_a_wrong_config_value_stops_the_run_before_its_first_scene(tmp_path, override, message):

@@ -206,6 +206,62 @@ def test_an_object_cut_out_of_its_scene_is_one_object_with_up_from_the_camera(na
         assert segment_scene(points, refused).objects == []
 
 
+@pytest.mark.parametrize("name", ["ball", "box"])
+def test_a_cut_out_object_in_a_world_frame_takes_up_from_its_z_axis(name):
+    from pipeline.segmentation import SceneSpec, segment_scene
+
+    world = (_sphere(3000, 0.05, (0, 0, 0.05)) if name == "ball"
+             else _box_surface((-0.05, -0.04, 0.0), (0.05, 0.04, 0.12)))
+    seen = _in_camera_frame(world)[:, 2] < 0.8  # the half facing the camera
+    segments = segment_scene(world[seen], SceneSpec(min_object=100))
+    assert segments.up_from == "z_up" and np.allclose(segments.up, [0, 0, 1])
+    assert len(segments.objects) == 1 and len(segments.objects[0]) > 0.99 * seen.sum()
+    # No sensor position recorded: it is put on the side the surfaces face, as the camera was.
+    sight = segments.viewpoint - world[seen].mean(axis=0)
+    camera = np.array([0, -0.8, 0.8]) / np.sqrt(2)  # where _in_camera_frame's camera stands
+    assert sight @ camera / np.linalg.norm(sight) / np.linalg.norm(camera) > np.cos(np.pi / 4)
+    forced = segment_scene(world[seen], SceneSpec(min_object=100, frame="camera"))
+    assert forced.up_from != "z_up" and not np.any(forced.viewpoint)  # as before: misread
+
+
+def test_cloud_frame_reads_the_frame_from_where_the_points_lie():
+    from pipeline.segmentation import SENSOR_HALF_FOV_DEG, SENSOR_MIN_RANGE, cloud_frame
+
+    def at(deg):  # points 1 m from the origin, deg off the optical axis
+        return np.c_[np.full(100, np.sin(np.radians(deg))), np.zeros(100),
+                     np.full(100, np.cos(np.radians(deg)))]
+
+    inside, outside = at(SENSOR_HALF_FOV_DEG - 1), at(SENSOR_HALF_FOV_DEG + 1)
+    assert cloud_frame(inside, (0, 0, 0), "auto") == "camera"
+    assert cloud_frame(outside, (0, 0, 0), "auto") == "z_up"
+    assert cloud_frame(-inside, (0, 0, 0), "auto") == "z_up"  # behind the sensor
+    moved = inside + np.array([0, 0, 5])
+    assert cloud_frame(moved, (0, 0, 5), "auto") == "camera"  # seen from its viewpoint
+    assert cloud_frame(inside * SENSOR_MIN_RANGE * 0.9, (0, 0, 0), "auto") == "z_up"
+    assert cloud_frame(outside, (0, 0, 0), "camera") == "camera"
+    assert cloud_frame(inside, (0, 0, 0), "z_up") == "z_up"
+
+
+def test_a_scene_in_a_world_frame_is_seen_from_above_not_from_its_origin_under_the_table():
+    from pipeline.segmentation import SceneSpec, segment_scene
+
+    rng = np.random.default_rng(0)
+    table = _plane(150, 0.6) + rng.normal(0, 5e-4, (22500, 3))
+    ball = _sphere(3000, 0.05, (0.1, 0.0, 0.05))
+    ball = ball[(ball[:, 2] > 0.005) & (_in_camera_frame(ball)[:, 2] < 0.8)]
+    box = _box_surface((-0.2, -0.1, 0.0), (-0.1, 0.0, 0.12))
+    box = box[_in_camera_frame(box)[:, 2] < 0.8 + 0.1]
+    scene = np.concatenate([table, ball, box]) + np.array([0.0, 0.0, 0.75])  # origin: the floor
+    segments = segment_scene(scene, SceneSpec())
+    assert segments.up_from == "plane" and segments.up @ [0, 0, 1] > 0.999
+    assert segments.viewpoint[2] > 0.75 + 0.5  # above the table, where a sensor can be
+    assert len(segments.objects) == 2
+    for start, size in ((len(table), len(ball)), (len(table) + len(ball), len(box))):
+        expected = np.arange(start, start + size)
+        assert max(len(np.intersect1d(o, expected)) / len(np.union1d(o, expected))
+                   for o in segments.objects) > 0.85
+
+
 def test_an_empty_table_is_a_support_surface_with_no_objects():
     from pipeline.segmentation import SceneSpec, segment_scene
 
@@ -234,7 +290,7 @@ def test_the_support_is_the_table_the_objects_rest_on_not_a_larger_wall_or_floor
     scene = _in_camera_frame(np.concatenate([table, ball, box, wall]), distance=1.0)
     segments = segment_scene(scene, SceneSpec())
     world_up = _in_camera_frame(np.array([[0, 0, 1.0]])) - _in_camera_frame(np.zeros((1, 3)))
-    assert segments.up @ world_up[0] > 0.999
+    assert segments.up @ world_up[0] > 0.999 and not np.any(segments.viewpoint)
     assert np.isin(np.arange(len(table)), segments.background).mean() > 0.95
     assert len(segments.objects) == 2  # the ball and the box; the wall or floor is none
     for start, size in ((len(table), len(ball)), (len(table) + len(ball), len(box))):
