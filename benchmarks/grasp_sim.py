@@ -5,7 +5,10 @@ grasp rules on the true primitive), a random antipodal pair on the object's obse
 the recovery bounding-box grasp of those points.
 
     python -m benchmarks.grasp_sim scenes=N seed=S [checkpoint=default] [trial.friction=0.5]
+                                   [sensor=recorded|unrecorded]
 
+`sensor=unrecorded` gives the pipeline the clouds without the camera's position, as a world
+frame often stores them: it places the sensor itself (`pipeline.segmentation.facing_position`).
 An object the pipeline did not find (no cluster matches it at IoU >= 0.5, or the pipeline gave up
 on its scene) has no grasp proposed.
 An object is graspable when the oracle finds a pair of its true shape within the gripper's opening;
@@ -48,10 +51,13 @@ METHODS = ("pipeline", "oracle", "random", "recovery")
 
 
 def scene_trials(scene: Scene, number: int, classifier, spec: PipelineSpec,
-                 trial: TrialSpec, rng: np.random.Generator) -> tuple[list[dict], list]:
-    """One row per (object, method) of a scanned scene, and the pipeline's trials (for pictures)."""
-    cloud = downsample(Cloud(scene.points, {"object_id": scene.object_id}, scene.cameras[0],
-                             f"scene{number}"), spec)
+                 trial: TrialSpec, rng: np.random.Generator,
+                 recorded: bool = True) -> tuple[list[dict], list]:
+    """One row per (object, method) of a scanned scene, and the pipeline's trials (for pictures).
+    Not `recorded`: the pipeline is not told where the camera stood (the baselines are)."""
+    camera = scene.cameras[0]
+    cloud = downsample(Cloud(scene.points, {"object_id": scene.object_id},
+                             camera if recorded else np.zeros(3), f"scene{number}"), spec)
     try:
         result, arrays = process_segmented(segment(cloud, spec, downsampled=True), classifier,
                                            spec)
@@ -69,7 +75,7 @@ def scene_trials(scene: Scene, number: int, classifier, spec: PipelineSpec,
             "pipeline": _result_grasp(item["grasp"]) if item and item["grasp"] else None,
             "oracle": oracle_grasp(scene.primitives, index, centre_of_mass(primitive.mesh()),
                                    spec.gripper, spec.grasp_checks),
-            "random": random_antipodal(observed, cloud.viewpoint, rng, spec.gripper),
+            "random": random_antipodal(observed, camera, rng, spec.gripper),
             "recovery": recovery_grasp(observed, spec.gripper) if len(observed) >= 4 else None}
         graspable = proposals["oracle"] is not None
         for method, grasp in proposals.items():
@@ -220,12 +226,14 @@ def run_benchmark(config: DictConfig, trial: TrialSpec) -> tuple[list[dict], lis
     checks.count("scenes", config.scenes)
     checks.count("seed", config.seed, least=0)
     checks.count("pictures", config.pictures, least=0)
+    checks.choice("sensor", config.sensor, ("recorded", "unrecorded"))
     classifier = load_classifier(config.checkpoint, config.rejector, config.symmetric)
     rows, shown = [], []
     for number in range(config.scenes):
         scene = make_scene(np.random.default_rng([config.seed, number]), tabletop)
         mine, trials = scene_trials(scene, number, classifier, spec, trial,
-                                    np.random.default_rng([config.seed, number, 1]))
+                                    np.random.default_rng([config.seed, number, 1]),
+                                    config.sensor == "recorded")
         rows += mine
         shown += trials[: max(0, config.pictures - len(shown))]
     return rows, shown
@@ -248,6 +256,7 @@ def main(config: DictConfig) -> None:
     wall = round(time.perf_counter() - started, 1)
     write_json(run / "grasp_sim.json", {
         "checkpoint": str(config.checkpoint), "scenes": config.scenes, "seed": config.seed,
+        "sensor": config.sensor,
         "wall_s": wall, "trial": asdict(trial),
         "success": rates(rows), "declined": declined(rows),
         "closure": closure_agreement(rows)})

@@ -12,6 +12,7 @@ symmetric: true      # average the net over its 8 symmetries about up (model.sym
 scenes: 30            # generated scenes (shapes.scenes)
 seed: 0               # scene k is drawn from the stream [seed, k]; tune on another seed
 pictures: 8           # of the pipeline's trials, in strip.png
+sensor: recorded      # or unrecorded: the pipeline is not told where the camera stood
 # Every value below equals the dataclass default it configures (tests/benchmarks/test_grasp_sim.py
 # checks it).
 tabletop:             # shapes.scenes.SceneSpec (its primitives' sizes and scanner: the defaults)

@@ -8,7 +8,8 @@ front of it cut apart or that the sensor lost the rim between; the points no sur
 time-of-flight camera's mixed pixels) set apart first.
 """
 
-from dataclasses import dataclass, field
+import heapq
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -334,8 +335,9 @@ def segment_scene(points: np.ndarray, spec: SceneSpec = SceneSpec(),
     objects clustered from all its points with "up" from its frame (`frame_up`). A plane that
     carries nothing and whose shorter side is under `support_side` is no table but a face of such
     an object (a box's), the rest of which lies behind it. The normals face the sensor at
-    `viewpoint`; where none can have been there (`_no_sensor_there`), they face the one that
-    `facing_position` puts where the surfaces face. `SceneSegments.viewpoint` gives which.
+    `viewpoint`; where none can have been there (a world frame's origin, which records no sensor
+    position, or beneath the support: `_beneath`), they face the one that `facing_position` puts
+    where the surfaces face. `SceneSegments.viewpoint` gives which.
     """
     counts = neighbour_sample(points, spec.normal_radius)
     check_density(points, counts, spec.normal_radius)
@@ -347,10 +349,14 @@ def segment_scene(points: np.ndarray, spec: SceneSpec = SceneSpec(),
     kept = np.setdiff1d(np.arange(len(points)), artefacts)
     surfaces, viewpoint = points[kept], np.asarray(viewpoint, float)
     frame = cloud_frame(surfaces, viewpoint, spec.frame)
-    found = _segment_surfaces(surfaces, spec, viewpoint, frame)
-    up = _no_sensor_there(surfaces, found, frame, viewpoint, spec)
+    if frame == "z_up" and not np.any(viewpoint):  # a world frame that records no sensor
+        up = np.array([0.0, 0.0, 1.0])
+    else:
+        found = _segment_surfaces(surfaces, spec, viewpoint, frame)
+        up = _beneath(surfaces, found, spec)
     if up is not None:  # seen from where the surfaces face: the whole cloud's, then its objects'
-        first = _segment_surfaces(surfaces, spec,
+        # The first view only places the objects: their clusters need no cutting at creases.
+        first = _segment_surfaces(surfaces, replace(spec, split=False),
                                   facing_position(surfaces, [], up, spec.normal_radius), frame)
         viewpoint = facing_position(surfaces, first.objects, first.up, spec.normal_radius)
         found = _segment_surfaces(surfaces, spec, viewpoint, frame)
@@ -360,14 +366,10 @@ def segment_scene(points: np.ndarray, spec: SceneSpec = SceneSpec(),
                          [kept[o] for o in found.objects], found.up_from, artefacts, viewpoint)
 
 
-def _no_sensor_there(points: np.ndarray, found: SceneSegments, frame: str, viewpoint,
-                     spec: SceneSpec) -> np.ndarray | None:
-    """Where `viewpoint` can be no sensor's, the "up" above which one must have been: z for a
-    world frame that records no sensor position (the origin), the support's far side where the
-    viewpoint lies beneath it (`under_support`: a world frame's origin under the table); None
-    where it may be the sensor's."""
-    if frame == "z_up" and not np.any(viewpoint):
-        return np.array([0.0, 0.0, 1.0])
+def _beneath(points: np.ndarray, found: SceneSegments, spec: SceneSpec) -> np.ndarray | None:
+    """Where the viewpoint lies beneath the support (`under_support`: a world frame's origin
+    under the table, no sensor's place), the support's far side, above which one must have
+    been; None where it may be the sensor's."""
     if found.up_from == "plane" and under_support(points, found, spec.min_object,
                                                   spec.min_height):
         return -found.up
@@ -766,30 +768,52 @@ CONCAVE_BORDER = 0.1  # split_concave: a small piece this little joinable to its
 def _average_linkage(pairs: np.ndarray, joinable: np.ndarray,
                      least: float = 0.5) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Merge patches while two groups' border pairs are joinable in a fraction >= `least`, the
-    largest first. `pairs` and `joinable` count border pairs per patch pair (symmetric). Returns
-    each patch's group and the two counts per group pair."""
-    group = np.arange(len(pairs))
-    pairs, joinable = pairs.copy(), joinable.copy()
-    alive = np.ones(len(pairs), bool)
-    while True:
-        with np.errstate(invalid="ignore", divide="ignore"):
-            fraction = np.where(pairs > 0, joinable / pairs, -1.0)
-        np.fill_diagonal(fraction, -1.0)
-        i, j = np.unravel_index(np.argmax(fraction), fraction.shape)
-        if fraction[i, j] < least:
+    largest first (ties: the lowest patch numbers; the merged group keeps the lower). `pairs`
+    and `joinable` count border pairs per patch pair (symmetric). Returns each patch's group and
+    the two counts per group pair.
+
+    Only groups that share a border are ever compared, from a heap of their fractions (an
+    entry is stale once either group merged): a cluster of thousands of patches (a scan seen
+    from a wrong viewpoint) takes seconds, where comparing every pair at each merge took
+    minutes."""
+    count = len(pairs)
+    borders: list[dict[int, list[float]]] = [{} for _ in range(count)]
+    for i, j in zip(*np.nonzero(np.triu(pairs, 1)), strict=True):
+        borders[i][j] = [pairs[i, j], joinable[i, j]]
+        borders[j][i] = borders[i][j]  # one count per border, seen from either side
+    heap = [(-(q / p), i, j) for i in range(count) for j, (p, q) in borders[i].items() if i < j]
+    heapq.heapify(heap)
+    group, alive = np.arange(count), np.ones(count, bool)
+    while heap:
+        negative, i, j = heapq.heappop(heap)
+        if not (alive[i] and alive[j]) or j not in borders[i]:
+            continue
+        p, q = borders[i][j]
+        if -negative != q / p:
+            continue  # the two groups' border grew since
+        if q / p < least:
             break
-        for counts in (pairs, joinable):
-            counts[i] += counts[j]
-            counts[:, i] += counts[:, j]
-            counts[j] = counts[:, j] = 0
-            counts[i, i] = 0
+        del borders[i][j], borders[j][i]
+        for k, (pk, qk) in borders[j].items():  # j's borders become i's
+            del borders[k][j]
+            if k in borders[i]:
+                borders[i][k][0] += pk
+                borders[i][k][1] += qk
+            else:
+                borders[i][k] = borders[k][i] = [pk, qk]
+        borders[j] = {}
         alive[j] = False
         group[group == j] = i
+        for k, (pk, qk) in borders[i].items():
+            heapq.heappush(heap, (-(qk / pk), min(i, k), max(i, k)))
     survivors = np.flatnonzero(alive)
-    renumber = np.full(len(pairs), -1)
+    renumber = np.full(count, -1)
     renumber[survivors] = np.arange(len(survivors))
-    return (renumber[group], pairs[np.ix_(survivors, survivors)],
-            joinable[np.ix_(survivors, survivors)])
+    between = np.zeros((2, len(survivors), len(survivors)))
+    for i in survivors:
+        for k, (p, q) in borders[i].items():
+            between[:, renumber[i], renumber[k]] = p, q
+    return renumber[group], between[0], between[1]
 
 
 def _to_nearest(points: np.ndarray, label: np.ndarray, keep: np.ndarray) -> np.ndarray:

@@ -103,6 +103,7 @@ def test_the_config_is_the_trial_and_tabletop_defaults_and_takes_their_overrides
     ("trial.friction=-1", "error: trial.friction must be > 0, got -1"),
     ("seed=-1", "error: seed must be >= 0, got -1"),
     ("pictures=-1", "error: pictures must be >= 0, got -1"),
+    ("sensor=guessed", "error: sensor must be one of recorded, unrecorded, got 'guessed'"),
     ("tabletop.objects=0", "error: tabletop.objects must be a count >= 1 or a range "
                            "1 <= low <= high, got 0"),
 ])
