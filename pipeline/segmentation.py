@@ -9,7 +9,7 @@ time-of-flight camera's mixed pixels) set apart first.
 """
 
 import heapq
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -355,8 +355,7 @@ def segment_scene(points: np.ndarray, spec: SceneSpec = SceneSpec(),
         found = _segment_surfaces(surfaces, spec, viewpoint, frame)
         up = _beneath(surfaces, found, spec)
     if up is not None:  # seen from where the surfaces face: the whole cloud's, then its objects'
-        # The first view only places the objects: their clusters need no cutting at creases.
-        first = _segment_surfaces(surfaces, replace(spec, split=False),
+        first = _segment_surfaces(surfaces, spec,
                                   facing_position(surfaces, [], up, spec.normal_radius), frame)
         viewpoint = facing_position(surfaces, first.objects, first.up, spec.normal_radius)
         found = _segment_surfaces(surfaces, spec, viewpoint, frame)
