@@ -32,7 +32,7 @@ from pipeline import checks
 from pipeline.classify import classify_object, load_classifier, up_frame
 from pipeline.io import Cloud, in_metres, read_cloud
 from pipeline.scene import PipelineSpec, SegmentedScene, downsample, process_segmented, segment
-from pipeline.segmentation import cloud_frame, facing_position, frame_up
+from pipeline.segmentation import cloud_frame, facing_position, frame_up, no_sensor_recorded
 from shapes import InputError
 from shapes.dataset import load_split
 from shapes.kinds import OPEN_SET_CLASSES
@@ -79,7 +79,7 @@ class SceneCache:
         scene = self.spec.scene
         frame = cloud_frame(cloud.points, cloud.viewpoint, scene.frame)
         up, viewpoint = frame_up(frame, scene.camera_pitch_deg), cloud.viewpoint
-        if frame == "z_up" and not np.any(viewpoint):  # no sensor position recorded
+        if no_sensor_recorded(frame, viewpoint):
             viewpoint = facing_position(cloud.points, [], up, scene.normal_radius)
         return up, frame, viewpoint
 

@@ -349,7 +349,7 @@ def segment_scene(points: np.ndarray, spec: SceneSpec = SceneSpec(),
     kept = np.setdiff1d(np.arange(len(points)), artefacts)
     surfaces, viewpoint = points[kept], np.asarray(viewpoint, float)
     frame = cloud_frame(surfaces, viewpoint, spec.frame)
-    if frame == "z_up" and not np.any(viewpoint):  # a world frame that records no sensor
+    if no_sensor_recorded(frame, viewpoint):
         up = np.array([0.0, 0.0, 1.0])
     else:
         found = _segment_surfaces(surfaces, spec, viewpoint, frame)
@@ -485,6 +485,12 @@ def cloud_frame(points: np.ndarray, viewpoint, frame: str) -> str:
     if frame == "auto":
         return "camera" if in_camera_view(points, viewpoint) else "z_up"
     return frame
+
+
+def no_sensor_recorded(frame: str, viewpoint) -> bool:
+    """Whether a cloud in `frame` says nothing of where its sensor stood: a world frame's
+    viewpoint at its origin (a PCD's default VIEWPOINT), which no camera there saw."""
+    return frame == "z_up" and not np.any(viewpoint)
 
 
 def in_camera_view(points: np.ndarray, viewpoint) -> bool:
