@@ -20,7 +20,7 @@ from omegaconf import DictConfig
 
 from evaluation.comparison import compare
 from evaluation.harness import evaluate
-from shapes import InputError
+from shapes import InputError, run_entry_point
 
 
 @hydra.main(version_base="1.3", config_path="configs", config_name="evaluate")
@@ -50,4 +50,4 @@ def main(config: DictConfig) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_entry_point(main)

@@ -42,7 +42,7 @@ from pipeline.classify import load_classifier
 from pipeline.grasping import Grasp
 from pipeline.io import Cloud
 from pipeline.scene import PipelineSpec, downsample, process_segmented, segment
-from shapes import CLASSES, InputError
+from shapes import CLASSES, InputError, run_entry_point
 from shapes.atomic import write_json
 from shapes.scenes import Scene, SceneSpec, make_scene
 from shapes.settings import build
@@ -268,4 +268,4 @@ def main(config: DictConfig) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_entry_point(main)

@@ -28,7 +28,7 @@ from evaluation.open_set import default_scores, measure, real_other_grids
 from model.inference import Classifier
 from model.openset import strict_fraction
 from pipeline import checks
-from shapes import InputError
+from shapes import InputError, run_entry_point
 from shapes.atomic import atomic_path, write_json
 
 
@@ -107,4 +107,4 @@ def main(config: DictConfig) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_entry_point(main)

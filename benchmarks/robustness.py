@@ -27,7 +27,7 @@ from omegaconf import DictConfig
 
 from evaluation.robustness import score
 from pipeline.classify import load_classifier
-from shapes import InputError
+from shapes import InputError, run_entry_point
 from shapes.atomic import atomic_path, write_json
 from shapes.corruptions import SEVERITIES
 
@@ -125,4 +125,4 @@ def main(config: DictConfig) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_entry_point(main)

@@ -28,7 +28,7 @@ from model import build_model, point_count
 from model.inference import predict_step
 from model.training import make_optimizer, train_step
 from pipeline import checks
-from shapes import InputError
+from shapes import InputError, run_entry_point
 from shapes.dataset import DatasetSpec, generate
 from shapes.pointsets import split_point_sets
 from shapes.voxelize import VoxelSpec
@@ -136,4 +136,4 @@ def float32_flops_per_cycle(cpuinfo: str) -> int | None:
 
 
 if __name__ == "__main__":
-    main()
+    run_entry_point(main)

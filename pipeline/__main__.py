@@ -31,7 +31,7 @@ from pipeline import checks
 from pipeline.classify import load_classifier
 from pipeline.io import SUFFIXES, in_metres, merge, read_cloud
 from pipeline.scene import PipelineSpec, process_scene, write_outputs
-from shapes import InputError
+from shapes import InputError, run_entry_point
 from shapes.atomic import write_json
 
 UNSAFE = re.compile(r"[^A-Za-z0-9._+-]")
@@ -125,4 +125,4 @@ def main(config: DictConfig) -> None:
         sys.exit("error: no scene was done")
 
 if __name__ == "__main__":
-    main()
+    run_entry_point(main)

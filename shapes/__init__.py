@@ -4,7 +4,7 @@ Everything the classifier learns from, and the one voxelizer that the scene pipe
 real clusters. Labels follow `CLASSES`, the order of the kinds' registry (`shapes.kinds`).
 """
 
-from shapes.errors import InputError
+from shapes.errors import InputError, run_entry_point
 from shapes.kinds import CLASSES
 
-__all__ = ["CLASSES", "InputError"]
+__all__ = ["CLASSES", "InputError", "run_entry_point"]

@@ -12,7 +12,7 @@ import hydra
 import numpy as np
 from omegaconf import DictConfig
 
-from shapes import CLASSES, InputError
+from shapes import CLASSES, InputError, run_entry_point
 from shapes.dataset import DatasetSpec, write_dataset
 
 
@@ -44,4 +44,4 @@ def summary_table(labels_by_split: dict, classes: tuple[str, ...] = CLASSES) -> 
 
 
 if __name__ == "__main__":
-    main()
+    run_entry_point(main)

@@ -47,7 +47,8 @@ def test_training_is_data_parallel_over_local_devices(tmp_path):
 
 
 @pytest.mark.parametrize(("overrides", "message"), [
-    (["model=dgcnn"], "Could not find 'model/dgcnn'"),
+    (["model=dgcnn"], "error: In 'train': Could not find 'model/dgcnn'; Available options in "
+                      "'model': "),
     (["optim.name=rmsprop"], "error: unknown optimizer 'rmsprop'"),
     (["train.resume=true"], "error: train.resume: no checkpoint in"),
     (["train.resume=maybe"], "error: train.resume=maybe must be true, false or auto"),

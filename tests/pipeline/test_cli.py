@@ -85,6 +85,10 @@ def test_a_run_with_no_scene_done_fails(tmp_path):
     ("units=inch", "units must be one of m, cm, mm, got 'inch'"),
     ("scene.no_support=guess", "scene.no_support must be one of cutout, refuse, got 'guess'"),
     ("scene.frame=y_up", "scene.frame must be one of auto, camera, z_up, got 'y_up'"),
+    ("scene.typo=1", "Could not override 'scene.typo'; To append to your config use "
+                     "+scene.typo=1; Key 'typo' is not in struct"),
+    ("lengths=metric", "In 'scene_pipeline/default': Could not find 'lengths/metric'; "
+                       "Available options in 'lengths': kinect, laser"),
 ])
 @pytest.mark.slow
 def test_a_wrong_config_value_stops_the_run_before_its_first_scene(tmp_path, override, message):
