@@ -15,18 +15,15 @@ The clouds and a manifest of their rows go to `--out`; the last line printed is 
 scores them.
 """
 
-import argparse
-import sys
 from pathlib import Path
 
 import numpy as np
 
-from evaluation.labels import derive_manifest
+from benchmarks.rewritten_scans import rewrite_main
 from pipeline import checks
 from shapes import InputError
 from shapes.atomic import atomic_path
 
-REAL = Path(__file__).resolve().parents[1].parent / "shared" / "real" / "manifest.csv"
 EDGE_STEP = 0.03  # m between two pixels' depths: an edge
 MAX_GAP = 12  # pixels: the widest run of missing depth (a structured-light shadow) bridged
 
@@ -101,15 +98,7 @@ def write_scene(path: Path, image: np.ndarray, labels: np.ndarray, extra: np.nda
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--manifest", type=Path, default=REAL)
-    parser.add_argument("--out", type=Path, default=Path("outputs/mixed_pixels"))
-    parser.add_argument("--rate", type=float, default=1.0)
-    parser.add_argument("--width", type=int, default=2)
-    parser.add_argument("--seed", type=int, default=0)
-    args = parser.parse_args()
-    try:
+    def writer(args):
         checks.fraction("rate", args.rate)
         checks.count("width", args.width)
         checks.count("seed", args.seed, least=0)
@@ -123,10 +112,11 @@ def main() -> None:
             written.append(target)
             return f"{len(extra)} mixed pixels"
 
-        manifest = derive_manifest(args.manifest, args.out, write)
-    except InputError as error:
-        sys.exit(f"error: {error}")
-    print(f"python evaluate.py real={manifest}")
+        return write
+
+    rewrite_main(__doc__, "mixed_pixels", {
+        "--rate": {"type": float, "default": 1.0}, "--width": {"type": int, "default": 2},
+        "--seed": {"type": int, "default": 0}}, writer)
 
 
 if __name__ == "__main__":

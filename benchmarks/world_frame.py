@@ -13,18 +13,14 @@ other per-point fields (the labels) are kept, and its file records no sensor pos
 and a manifest of their rows go to `--out`; the last line printed is the command that scores them.
 """
 
-import argparse
-import sys
 from pathlib import Path
 
 import numpy as np
 
-from evaluation.labels import derive_manifest
+from benchmarks.rewritten_scans import rewrite_main
 from pipeline import checks
 from shapes import InputError
 from shapes.atomic import atomic_path
-
-REAL = Path(__file__).resolve().parents[1].parent / "shared" / "real" / "manifest.csv"
 
 
 def camera_to_world(height: float, pitch_deg: float, offset=(0.0, 0.0, 0.0)) -> np.ndarray:
@@ -58,26 +54,18 @@ def write_moved(source: Path, target: Path, pose: np.ndarray) -> int:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--manifest", type=Path, default=REAL)
-    parser.add_argument("--out", type=Path, default=Path("outputs/world_frame"))
-    parser.add_argument("--height", type=float, default=1.2)
-    parser.add_argument("--pitch", type=float, default=45.0)
-    parser.add_argument("--offset", type=float, nargs=3, default=(0.0, 0.0, 0.0))
-    args = parser.parse_args()
-    try:
+    def writer(args):
         checks.positive("height", args.height)
         checks.angle("pitch", args.pitch)
         for value in args.offset:
             checks.number("offset", value)
         pose = camera_to_world(args.height, args.pitch, args.offset)
-        manifest = derive_manifest(args.manifest, args.out,
-                                   lambda source, target: f"{write_moved(source, target, pose)} "
-                                                          "points", suffix=".pcd")
-    except InputError as error:
-        sys.exit(f"error: {error}")
-    print(f"python evaluate.py real={manifest}")
+        return lambda source, target: f"{write_moved(source, target, pose)} points"
+
+    rewrite_main(__doc__, "world_frame", {
+        "--height": {"type": float, "default": 1.2}, "--pitch": {"type": float, "default": 45.0},
+        "--offset": {"type": float, "nargs": 3, "default": (0.0, 0.0, 0.0)}}, writer,
+        suffix=".pcd")
 
 
 if __name__ == "__main__":

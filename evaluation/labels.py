@@ -5,6 +5,7 @@ objects: the points of a cloud whose per-point `label` lies in LO..HI, or `all` 
 """
 
 import csv
+import os
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -99,11 +100,18 @@ def derive_manifest(path, out, write_cloud, suffix: str | None = None) -> Path:
     """The manifest at `path` copied into the folder `out` with each of its clouds replaced by
     `write_cloud(source, target)`'s (called once per cloud, its message printed; `suffix`
     replaces the clouds' own); a cloud it refuses with an InputError is skipped, with its rows.
-    Returns the new manifest's path; InputError where no row is left."""
+    The targets keep the clouds' paths below the manifest's folder, or below the folder they
+    share where some lie outside it, so that none is written outside `out`. Returns the new
+    manifest's path; InputError where no row is left."""
     path, out = Path(path), Path(out)
+    objects = [replace(item, cloud=Path(os.path.abspath(item.cloud)))  # no '..' left
+               for item in read_manifest(path).objects]
+    root = Path(os.path.abspath(path.parent))
+    if not all(item.cloud.is_relative_to(root) for item in objects):  # absolute paths elsewhere
+        root = Path(os.path.commonpath([item.cloud.parent for item in objects]))
     rows, written, skipped = [], set(), set()
-    for item in read_manifest(path).objects:
-        relative = item.cloud.relative_to(path.parent)
+    for item in objects:
+        relative = item.cloud.relative_to(root)
         target = out / (relative.with_suffix(suffix) if suffix else relative)
         if item.cloud not in written | skipped:
             try:

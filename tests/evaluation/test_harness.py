@@ -70,3 +70,25 @@ def test_a_written_manifest_reads_back_as_its_objects(tmp_path):
     assert read.objects == objects and read.problems == []
     lines = (tmp_path / "manifest.csv").read_text().splitlines()
     assert lines[1] == "scenes/a.pcd,20-29,cube,boxes"
+
+
+def test_a_derived_manifest_writes_every_cloud_inside_its_folder(tmp_path):
+    from evaluation.labels import derive_manifest
+
+    scans = tmp_path / "elsewhere" / "scans"
+    scans.mkdir(parents=True)
+    listing = tmp_path / "lists"
+    listing.mkdir()
+    # One cloud by an absolute path, one through '..': neither lies below the manifest's folder.
+    (listing / "manifest.csv").write_text(f"cloud,labels,class,note\n{scans / 'a.pcd'},all,cube,\n"
+                                          "../elsewhere/scans/b.pcd,20-29,sphere,\n")
+
+    def copy(source, target):
+        target.parent.mkdir(parents=True, exist_ok=True)
+        target.write_text(source.name)
+        return "copied"
+
+    manifest = derive_manifest(listing / "manifest.csv", tmp_path / "out", copy)
+    assert sorted(p.name for p in (tmp_path / "out").rglob("*.pcd")) == ["a.pcd", "b.pcd"]
+    assert [item.cloud for item in read_manifest(manifest).objects] == [
+        tmp_path / "out" / "a.pcd", tmp_path / "out" / "b.pcd"]
