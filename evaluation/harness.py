@@ -32,7 +32,13 @@ from pipeline import checks
 from pipeline.classify import classify_object, load_classifier, up_frame
 from pipeline.io import Cloud, in_metres, read_cloud
 from pipeline.scene import PipelineSpec, SegmentedScene, downsample, process_segmented, segment
-from pipeline.segmentation import cloud_frame, facing_position, frame_up, no_sensor_recorded
+from pipeline.segmentation import (
+    cloud_frame,
+    facing_position,
+    frame_up,
+    no_sensor_recorded,
+    point_spacing,
+)
 from shapes import InputError
 from shapes.dataset import load_split
 from shapes.kinds import OPEN_SET_CLASSES
@@ -44,12 +50,21 @@ class SceneCache:
     def __init__(self, spec: PipelineSpec):
         self.spec = spec
         self._clouds: dict = {}
+        self._specs: dict = {}
         self._segmented: dict = {}
 
     def cloud(self, path) -> Cloud:
         if path not in self._clouds:
             self._clouds[path] = downsample(in_metres(read_cloud(path), self.spec.units), self.spec)
         return self._clouds[path]
+
+    def spec_of(self, path) -> PipelineSpec:
+        """The pipeline's parameters at the point spacing of the cloud at `path`, as `segment`
+        scales them (PipelineSpec.length_scale)."""
+        if path not in self._specs:
+            spacing = point_spacing(self.cloud(path).points)
+            self._specs[path] = self.spec.scaled(self.spec.length_scale(spacing))
+        return self._specs[path]
 
     def segmented(self, key, cloud: Cloud) -> SegmentedScene:
         """The downsampled `cloud` segmented (once per `key`); InputError where it has no
@@ -76,7 +91,7 @@ class SceneCache:
                 return segments.up, segments.up_from, segments.viewpoint
             except InputError:
                 pass
-        scene = self.spec.scene
+        scene = self.spec_of(path).scene
         frame = cloud_frame(cloud.points, cloud.viewpoint, scene.frame)
         up, viewpoint = frame_up(frame, scene.camera_pitch_deg), cloud.viewpoint
         if no_sensor_recorded(frame, viewpoint):
@@ -148,8 +163,8 @@ def classify_objects(objects: list[LabelledObject], classifier, cache: SceneCach
             if len(index) < 2:
                 raise InputError(f"{item.cloud}: {len(index)} point in labels {item.labels_text}")
             up, up_from, viewpoint = cache.frame(item.cloud, item.labels)
-            decision = classify_object(cloud.points[index], up, classifier, cache.spec.parts,
-                                       viewpoint)
+            decision = classify_object(cloud.points[index], up, classifier,
+                                       cache.spec_of(item.cloud).parts, viewpoint)
         except InputError as error:
             problems.append(f"{item.cloud.name} {item.labels_text}: {error}")
             continue

@@ -112,6 +112,9 @@ def main(config: DictConfig) -> None:
             write_outputs(folder, result, arrays)
             found = ", ".join(f"{o['class']} ({o['confidence']:.2f})" for o in result["objects"])
             note = CUTOUT_NOTES.get(result["up_from"], "")
+            if result["length_scale"] != 1:
+                note += (f" (points {result['point_spacing'] * 1000:.1f} mm apart: lengths "
+                         f"x{result['length_scale']:.2f})")
             print(f"{name}: {found or 'no objects'}{note}")
         except InputError as error:
             failed += 1

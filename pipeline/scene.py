@@ -11,7 +11,7 @@ An object's grasp is the best of its candidates that passes the checks against t
 """
 
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 
@@ -26,21 +26,31 @@ from pipeline.grasp_checks import (
 )
 from pipeline.grasping import Gripper, ranked_grasps
 from pipeline.io import Cloud, unit_length, voxel_downsample, write_ply
-from pipeline.segmentation import SceneSegments, SceneSpec, segment_scene
+from pipeline.segmentation import SceneSegments, SceneSpec, point_spacing, segment_scene
 from pipeline.viewer import palette, write_preview, write_scene_html
 from shapes.atomic import atomic_path, write_json
 from shapes.fitting import fit_primitive
 from shapes.kinds import RECOVERY_KIND
 from shapes.settings import build
 
+# The median distance between neighbouring points of a densely scanned surface after the voxel
+# grid filter, per voxel edge (2.7-3.1 mm at 4 mm: every cloud of ../shared/real and the virtual
+# scanner's tabletops).
+GRID_SPACING = 0.72
+SPARSE = 1.25  # a cloud whose points lie farther apart than this times that is a sparser scan
+MAX_LENGTH_SCALE = 4.0  # beyond, no scaling helps (a cloud in millimetres read as metres)
+
 
 @dataclass(frozen=True)
 class PipelineSpec:
     """The chain's parameters; `units` is the cloud files' length unit (every length here is in
-    metres; `pipeline.io.in_metres` scales a cloud read in `units`)."""
+    metres; `pipeline.io.in_metres` scales a cloud read in `units`). `scale_to_spacing`: a cloud
+    sparser than the voxel grid leaves a dense scan (`length_scale`) is segmented, split into
+    parts and checked with its neighbourhoods grown to match (`scaled`)."""
 
     units: str = "m"
     voxel_size: float = 0.004
+    scale_to_spacing: bool = True
     scene: SceneSpec = field(default_factory=SceneSpec)
     parts: PartSpec = field(default_factory=PartSpec)
     gripper: Gripper = field(default_factory=Gripper)
@@ -49,6 +59,41 @@ class PipelineSpec:
     def __post_init__(self):
         unit_length(self.units)
         checks.positive("voxel_size", self.voxel_size)
+        checks.flag("scale_to_spacing", self.scale_to_spacing)
+
+    def length_scale(self, spacing: float) -> float:
+        """How much sparser than a dense scan on the voxel grid a downsampled cloud whose points
+        lie `spacing` apart (`point_spacing`) is: 1 up to SPARSE times the grid's spacing (or
+        without scale_to_spacing), else the ratio, at most MAX_LENGTH_SCALE."""
+        ratio = spacing / (GRID_SPACING * self.voxel_size)
+        if not self.scale_to_spacing or not ratio > SPARSE:
+            return 1.0
+        return float(min(ratio, MAX_LENGTH_SCALE))
+
+    def scaled(self, factor: float) -> "PipelineSpec":
+        """The spec for a cloud `factor` times sparser: the radii its neighbourhoods are measured
+        over (normals, DoN, clustering, region growing) and the pads' surface tolerance times
+        `factor`, the least point counts of a support, an object, a piece, a part and a pad over
+        its square, so that each still spans the same surface. Lengths that are the objects'
+        (heights, gaps, the table's side) and the gripper stay."""
+        if factor == 1:
+            return self
+
+        def fewer(count: int) -> int:
+            return max(3, round(count / factor ** 2))
+
+        scene, parts, pads = self.scene, self.parts, self.grasp_checks
+        return replace(
+            self,
+            scene=replace(scene, normal_radius=scene.normal_radius * factor,
+                          don_radius=scene.don_radius * factor,
+                          tolerance=scene.tolerance * factor,
+                          min_background=fewer(scene.min_background),
+                          min_object=fewer(scene.min_object), min_piece=fewer(scene.min_piece)),
+            parts=replace(parts, normal_radius=parts.normal_radius * factor,
+                          min_part=fewer(parts.min_part)),
+            grasp_checks=replace(pads, surface_tolerance=pads.surface_tolerance * factor,
+                                 min_pad_points=fewer(pads.min_pad_points)))
 
     @classmethod
     def from_config(cls, config) -> "PipelineSpec":
@@ -59,7 +104,7 @@ class PipelineSpec:
                   "grasp_checks": ScanCheckSpec}
         values = {name: build(kind, config.get(name), name) for name, kind in groups.items()}
         return cls(config.get("units", cls.units), config.get("voxel_size", cls.voxel_size),
-                   **values)
+                   config.get("scale_to_spacing", cls.scale_to_spacing), **values)
 
 
 @dataclass(frozen=True)
@@ -70,6 +115,8 @@ class SegmentedScene:
     segments: SceneSegments
     n_points: int  # of the cloud given to `segment`
     timings: dict
+    spacing: float = float("nan")  # its points' (`point_spacing`)
+    length_scale: float = 1.0  # PipelineSpec.length_scale of that spacing: what it was segmented at
 
 
 def downsample(cloud: Cloud, spec: PipelineSpec) -> Cloud:
@@ -78,14 +125,17 @@ def downsample(cloud: Cloud, spec: PipelineSpec) -> Cloud:
 
 
 def segment(cloud: Cloud, spec: PipelineSpec, downsampled: bool = False) -> SegmentedScene:
-    """Stages 1-2: downsample (unless `cloud` is `downsampled` already) and segment the scene."""
+    """Stages 1-2: downsample (unless `cloud` is `downsampled` already) and segment the scene, at
+    the lengths its point spacing asks for (PipelineSpec.length_scale)."""
     tick = time.perf_counter()
     down = cloud if downsampled else downsample(cloud, spec)
     timings = {"downsample": time.perf_counter() - tick}
     tick = time.perf_counter()
-    segments = segment_scene(down.points, spec.scene, cloud.viewpoint)
+    spacing = point_spacing(down.points)
+    factor = spec.length_scale(spacing)
+    segments = segment_scene(down.points, spec.scaled(factor).scene, cloud.viewpoint)
     timings["segmentation"] = time.perf_counter() - tick
-    return SegmentedScene(down, segments, len(cloud), timings)
+    return SegmentedScene(down, segments, len(cloud), timings, spacing, factor)
 
 
 def process_scene(cloud: Cloud, classifier, spec: PipelineSpec = PipelineSpec()) -> tuple[
@@ -101,7 +151,7 @@ def process_segmented(scene: SegmentedScene, classifier,
     Returns the scene's result and, for the figures, {"points", "object_of" (per point of the
     downsampled cloud, -1: none), "background", "primitives"}.
     """
-    down, segments = scene.cloud, scene.segments
+    down, segments, spec = scene.cloud, scene.segments, spec.scaled(scene.length_scale)
     objects, object_of, primitives = [], np.full(len(down), -1), []
     times = {"classification": 0.0, "reconstruction": 0.0, "grasping": 0.0}
     for number, index in enumerate(segments.objects):
@@ -148,6 +198,8 @@ def process_segmented(scene: SegmentedScene, classifier,
     result = {"source": down.source, "n_points": scene.n_points, "n_downsampled": len(down),
               "up": segments.up.tolist(), "up_from": segments.up_from,
               "viewpoint": segments.viewpoint.tolist(),
+              "point_spacing": scene.spacing,
+              "length_scale": scene.length_scale,
               "background": {"n_points": len(segments.background)},
               "artefacts": {"n_points": len(segments.artefacts)},
               "objects": objects, "timings_s": {k: round(v, 4) for k, v in timings.items()},

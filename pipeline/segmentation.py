@@ -297,6 +297,21 @@ def neighbour_sample(points: np.ndarray, radius: float) -> np.ndarray:
                     int)
 
 
+def point_spacing(points: np.ndarray) -> float:
+    """The median distance from DENSITY_SAMPLE of the points (drawn as `neighbour_sample` draws
+    them) to their nearest other point; NaN for fewer than 2 points."""
+    from scipy.spatial import cKDTree
+
+    if len(points) < 2:
+        return float("nan")
+    sample = np.random.default_rng(0).choice(len(points), min(len(points), DENSITY_SAMPLE),
+                                             replace=False)
+    # An unbalanced tree builds in half the time, and answers 2000 queries as fast.
+    tree = cKDTree(points, balanced_tree=False, compact_nodes=False)
+    distances, _ = tree.query(points[sample], k=2)
+    return float(np.median(distances[:, 1]))
+
+
 def check_density(points: np.ndarray, counts: np.ndarray, radius: float) -> None:
     """Refuse a cloud most of whose points have no surface around them within `radius` (`counts`:
     `neighbour_sample`'s): one in other units than metres (millimetres: every point is alone at

@@ -9,6 +9,9 @@ defaults:
   - /lengths: kinect
 
 units: m              # the cloud files' length unit: m, cm or mm (scaled to metres on reading)
+scale_to_spacing: true  # a cloud sparser than the voxel grid leaves a dense scan (a far or
+                        # low-resolution sensor, a cloud stored on a 1 cm grid) is segmented,
+                        # split and checked over neighbourhoods grown to match (up to 4x)
 
 scene:                # pipeline.segmentation.SceneSpec (and lengths/*.yaml)
   don_max: 0.1        # points at most this DoN are smooth (|DoN| lies in 0..1)

@@ -513,3 +513,32 @@ def test_join_convex_mends_a_can_whose_rim_was_lost_and_keeps_two_cans_apart():
     assert sorted(map(len, joined)) == sorted([sizes[0] + sizes[1], sizes[2] + sizes[3]])
     # No join beyond convex_gap: the lost rim here is 2.2 cm wide.
     assert len(join_convex(points, scene, index, 0.01, 0.015, 0.6)) == 4
+
+
+def test_a_scene_scanned_at_1_cm_is_segmented_over_neighbourhoods_scaled_to_it():
+    from pipeline.io import Cloud
+    from pipeline.scene import PipelineSpec, segment
+
+    spacing, viewpoint = 0.01, np.array([0.0, -1.0, 1.5])
+    table = _plane(120, 1.2) + np.random.default_rng(0).normal(0, 5e-4, (14400, 3))
+    ball = _sphere(450, 0.06, (0.2, 0.1, 0.06))  # about 1 cm apart
+    seen = np.einsum("ij,ij->i", ball - [0.2, 0.1, 0.06], viewpoint - ball) > 0
+    ball = ball[seen & (ball[:, 2] > 0.005)]
+    box = _box_surface((-0.3, -0.2, 0.0), (-0.2, -0.05, 0.12), spacing)
+    points = np.concatenate([table, ball, box])
+    cloud = Cloud(points, {"source": np.arange(len(points))}, viewpoint)
+    truths = [np.arange(len(table), len(table) + len(ball)),
+              np.arange(len(table) + len(ball), len(points))]
+
+    def best_iou(segmented, truth):
+        source = segmented.cloud.fields["source"]  # the downsampling keeps each point here
+        return max((len(np.intersect1d(source[o], truth)) / len(np.union1d(source[o], truth))
+                    for o in segmented.segments.objects), default=0.0)
+
+    scaled = segment(cloud, PipelineSpec())
+    assert 0.009 < scaled.spacing < 0.0105 and scaled.length_scale == pytest.approx(3.3, abs=0.2)
+    assert len(scaled.segments.objects) == 2
+    assert all(best_iou(scaled, truth) > 0.7 for truth in truths)  # the lowest rows: the table's
+    # At the Kinect preset's own lengths neither object is found.
+    kept = segment(cloud, PipelineSpec(scale_to_spacing=False))
+    assert kept.length_scale == 1.0 and all(best_iou(kept, truth) < 0.5 for truth in truths)
