@@ -28,6 +28,8 @@ tabletop:             # shapes.scenes.SceneSpec (its primitives' sizes and scann
   clearance: 0.03     # m: the least gap of an object placed apart
   lean_deg: [15.0, 35.0]     # a tipped box's tilt from upright
   noise_models: [quadratic, lateral]  # each scene's scanner noise model, drawn from these
+  scanner:            # shapes.scanner.ScannerSpec: the tabletop camera's (0.8-1.2 m away)
+    pixel_pitch_mrad: 1.6  # between neighbouring rays: a Kinect v1 (8: a 160 x 120 ToF camera)
 trial:                # graspsim.trial.TrialSpec
   friction: 0.5       # at the fingers (0.2: wet, slippery)
   density: 500.0      # kg/m^3: the objects' masses from their volume

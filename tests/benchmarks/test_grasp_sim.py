@@ -92,11 +92,15 @@ def test_one_scene_end_to_end(tmp_path):
 
 def test_the_config_is_the_trial_and_tabletop_defaults_and_takes_their_overrides():
     default = compose_config("grasp_sim")
-    wet = compose_config("grasp_sim", "trial.friction=0.2", "tabletop.objects=3")
+    wet = compose_config("grasp_sim", "trial.friction=0.2", "tabletop.objects=3",
+                         "tabletop.scanner.pixel_pitch_mrad=8")
     assert build(TrialSpec, default.trial, "trial") == TrialSpec()
     assert build(SceneSpec, default.tabletop, "tabletop") == SceneSpec()
     assert build(TrialSpec, wet.trial, "trial") == replace(TrialSpec(), friction=0.2)
-    assert build(SceneSpec, wet.tabletop, "tabletop") == replace(SceneSpec(), objects=3)
+    # A sparser camera keeps the rest of the tabletop's own (0.8-1.2 m away, not the generator's).
+    sparse = replace(SceneSpec().scanner, pixel_pitch_mrad=8.0)
+    assert build(SceneSpec, wet.tabletop, "tabletop") == replace(SceneSpec(), objects=3,
+                                                                 scanner=sparse)
 
 
 @pytest.mark.parametrize(("override", "message"), [
@@ -106,6 +110,9 @@ def test_the_config_is_the_trial_and_tabletop_defaults_and_takes_their_overrides
     ("sensor=guessed", "error: sensor must be one of recorded, unrecorded, got 'guessed'"),
     ("tabletop.objects=0", "error: tabletop.objects must be a count >= 1 or a range "
                            "1 <= low <= high, got 0"),
+    ("tabletop.scanner.pixel_pitch_mrad=0", "error: tabletop.scanner.max_rays_across must be "
+                                            ">= 2 and pixel_pitch_mrad > 0"),
+    ("tabletop.scanner=5", "error: tabletop.scanner must be a mapping, got 5"),
 ])
 def test_a_bad_seed_trial_or_tabletop_value_is_one_line(tmp_path, override, message):
     done = run_module("benchmarks.grasp_sim", "scenes=1", override,
