@@ -33,6 +33,7 @@ from pipeline.classify import classify_object, load_classifier, up_frame
 from pipeline.io import Cloud, in_metres, read_cloud
 from pipeline.scene import PipelineSpec, SegmentedScene, downsample, process_segmented, segment
 from pipeline.segmentation import (
+    SceneSegments,
     cloud_frame,
     facing_position,
     frame_up,
@@ -60,10 +61,13 @@ class SceneCache:
 
     def spec_of(self, path) -> PipelineSpec:
         """The pipeline's parameters at the point spacing of the cloud at `path`, as `segment`
-        scales them (PipelineSpec.length_scale)."""
+        scales them (PipelineSpec.length_scale): the scale its segmentation took where the scene
+        was segmented, measured otherwise."""
         if path not in self._specs:
-            spacing = point_spacing(self.cloud(path).points)
-            self._specs[path] = self.spec.scaled(self.spec.length_scale(spacing))
+            found = self._segmented.get(path)
+            factor = (found.length_scale if isinstance(found, SegmentedScene)
+                      else self.spec.length_scale(point_spacing(self.cloud(path).points)))
+            self._specs[path] = self.spec.scaled(factor)
         return self._specs[path]
 
     def segmented(self, key, cloud: Cloud) -> SegmentedScene:
@@ -84,25 +88,38 @@ class SceneCache:
         plane's normal ("plane"), or its frame's (`frame_up`: "camera" or "z_up") when the cloud
         has no support plane or the object is the whole cloud (labels None: a single object cut
         out of its scene)."""
-        cloud = self.cloud(path)
-        if labels is not None:
-            try:
-                segments = self.segmented(path, cloud).segments
-                return segments.up, segments.up_from, segments.viewpoint
-            except InputError:
-                pass
-        scene = self.spec_of(path).scene
-        frame = cloud_frame(cloud.points, cloud.viewpoint, scene.frame)
-        up, viewpoint = frame_up(frame, scene.camera_pitch_deg), cloud.viewpoint
+        segments = self._scene_segments(path, labels)
+        if segments is not None:
+            return segments.up, segments.up_from, segments.viewpoint
+        (up, frame), cloud = self._cutout_up(path), self.cloud(path)
+        viewpoint = cloud.viewpoint
         if no_sensor_recorded(frame, viewpoint):
-            viewpoint = facing_position(cloud.points, [], up, scene.normal_radius)
+            viewpoint = facing_position(cloud.points, [], up,
+                                        self.spec_of(path).scene.normal_radius)
         return up, frame, viewpoint
 
     def upright(self, path, labels: tuple[int, int] | None) -> np.ndarray:
         """The object's points (labels as in a manifest) in the frame of its scene's "up"."""
         cloud = self.cloud(path)
-        up = self.frame(path, labels)[0]
+        segments = self._scene_segments(path, labels)
+        up = segments.up if segments is not None else self._cutout_up(path)[0]
         return cloud.points[object_points(cloud, labels)] @ up_frame(up).T
+
+    def _scene_segments(self, path, labels: tuple[int, int] | None) -> SceneSegments | None:
+        """The segmentation of the scene an object (`labels`) lies in; None for an object that
+        is the whole cloud, or in a cloud with no support surface."""
+        if labels is None:
+            return None
+        try:
+            return self.segmented(path, self.cloud(path)).segments
+        except InputError:
+            return None
+
+    def _cutout_up(self, path) -> tuple[np.ndarray, str]:
+        """"Up" in a cloud read as one cut out of its scene, and its frame (`cloud_frame`)."""
+        scene, cloud = self.spec_of(path).scene, self.cloud(path)
+        frame = cloud_frame(cloud.points, cloud.viewpoint, scene.frame)
+        return frame_up(frame, scene.camera_pitch_deg), frame
 
 
 def config_paths(value) -> list[Path]:
