@@ -33,10 +33,10 @@ from shapes.fitting import fit_primitive
 from shapes.kinds import RECOVERY_KIND
 from shapes.settings import build
 
-# The median distance between neighbouring points of a densely scanned surface after the voxel
-# grid filter, per voxel edge (2.7-3.1 mm at 4 mm: every cloud of ../shared/real and the virtual
-# scanner's tabletops).
-GRID_SPACING = 0.72
+# The point spacing (`point_spacing`: the side of each point's share of the surface) of a densely
+# scanned surface after the voxel grid filter, per voxel edge (3.6-4.1 mm at 4 mm: every cloud of
+# ../shared/real).
+GRID_SPACING = 0.95
 SPARSE = 1.25  # a cloud whose points lie farther apart than this times that is a sparser scan
 MAX_LENGTH_SCALE = 4.0  # beyond, no scaling helps (a cloud in millimetres read as metres)
 

@@ -297,19 +297,26 @@ def neighbour_sample(points: np.ndarray, radius: float) -> np.ndarray:
                     int)
 
 
+SPACING_NEIGHBOURS = 8  # point_spacing: the nearest points whose disc gives a point's share
+
+
 def point_spacing(points: np.ndarray) -> float:
-    """The median distance from DENSITY_SAMPLE of the points (drawn as `neighbour_sample` draws
-    them) to their nearest other point; NaN for fewer than 2 points."""
+    """The side of the square of surface each point has to itself: sqrt(pi r^2 / k), r the median
+    distance from DENSITY_SAMPLE of the points (drawn as `neighbour_sample` draws them) to their
+    k-th nearest other point, k = SPACING_NEIGHBOURS. An even grid's spacing reads about its
+    own (0.89 of it), and a scan of lines 1.5 cm apart with points 4 mm along them reads 8 mm,
+    where the nearest point lies 4 mm off; NaN for fewer than 2 points."""
     from scipy.spatial import cKDTree
 
     if len(points) < 2:
         return float("nan")
     sample = np.random.default_rng(0).choice(len(points), min(len(points), DENSITY_SAMPLE),
                                              replace=False)
+    neighbours = min(SPACING_NEIGHBOURS, len(points) - 1)
     # An unbalanced tree builds in half the time, and answers 2000 queries as fast.
     tree = cKDTree(points, balanced_tree=False, compact_nodes=False)
-    distances, _ = tree.query(points[sample], k=2)
-    return float(np.median(distances[:, 1]))
+    distances, _ = tree.query(points[sample], k=neighbours + 1)
+    return float(np.sqrt(np.pi / neighbours) * np.median(distances[:, neighbours]))
 
 
 def check_density(points: np.ndarray, counts: np.ndarray, radius: float) -> None:

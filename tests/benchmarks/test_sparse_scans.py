@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from benchmarks.sparse_scans import write_sparse
+from benchmarks.sparse_scans import KINECT_FOCAL_PX, write_sparse
 from pipeline.io import read_cloud
 from shapes import InputError
 from shapes.pcd import write_pcd
@@ -30,3 +30,17 @@ def test_a_broken_cloud_is_refused_by_name(tmp_path):
     (tmp_path / "broken.pcd").write_text("not a cloud")
     with pytest.raises(InputError, match=r"broken\.pcd: no points could be read"):
         write_sparse(tmp_path / "broken.pcd", tmp_path / "out" / "broken.pcd", 0.01)
+
+
+def test_a_scan_in_lines_keeps_every_nth_image_row_and_can_then_be_gridded(tmp_path):
+    # A wall 1 m ahead, one line of points 1 mm apart through each of an image's rows -52..52.
+    x, y = np.meshgrid(np.arange(-0.1, 0.1, 0.001), np.arange(-52, 53) / KINECT_FOCAL_PX)
+    points = np.c_[x.ravel(), y.ravel(), np.full(x.size, 1.0)]
+    write_pcd(tmp_path / "wall.pcd", points, {"label": np.ones(len(points), np.uint32)})
+    write_sparse(tmp_path / "wall.pcd", tmp_path / "lines.pcd", rows=8)
+    lines = read_cloud(tmp_path / "lines.pcd")
+    rows = np.round(KINECT_FOCAL_PX * lines.points[:, 1] / lines.points[:, 2])
+    assert np.array_equal(np.unique(rows), np.arange(-48, 49, 8))  # one in 8, 1.5 cm apart
+    assert len(lines) == 13 * 200  # whole rows
+    assert write_sparse(tmp_path / "wall.pcd", tmp_path / "both.pcd", 0.01, rows=8) == (
+        f"{13 * 20} of {len(points)} points")  # then one point per 1 cm along each row

@@ -8,6 +8,7 @@ from pipeline.segmentation import (
     estimate_normals,
     euclidean_clusters,
     is_background,
+    point_spacing,
     region_growing,
     split_concave,
 )
@@ -536,9 +537,57 @@ def test_a_scene_scanned_at_1_cm_is_segmented_over_neighbourhoods_scaled_to_it()
                     for o in segmented.segments.objects), default=0.0)
 
     scaled = segment(cloud, PipelineSpec())
-    assert 0.009 < scaled.spacing < 0.0105 and scaled.length_scale == pytest.approx(3.3, abs=0.2)
+    assert 0.009 < scaled.spacing < 0.0105 and scaled.length_scale == pytest.approx(2.5, abs=0.2)
     assert len(scaled.segments.objects) == 2
     assert all(best_iou(scaled, truth) > 0.7 for truth in truths)  # the lowest rows: the table's
     # At the Kinect preset's own lengths neither object is found.
     kept = segment(cloud, PipelineSpec(scale_to_spacing=False))
     assert kept.length_scale == 1.0 and all(best_iou(kept, truth) < 0.5 for truth in truths)
+
+
+def _in_lines(points, gap=0.016, along=0.004, axis=2, width=0.0015):
+    """The points of a dense surface on lines `gap` apart across `axis` (their height, for a
+    lidar's), thinned to one per `along` on each line."""
+    on_line = np.abs(points[:, axis] / gap - np.round(points[:, axis] / gap)) * gap < width / 2
+    lined = points[on_line]
+    cells = np.round(np.c_[lined / along, np.round(lined[:, axis] / gap)]).astype(int)
+    return lined[np.unique(cells, axis=0, return_index=True)[1]]
+
+
+def test_point_spacing_is_each_points_share_of_the_surface_even_when_the_scan_is_in_lines():
+    from scipy.spatial import cKDTree
+
+    grid = _plane(101, 1.0)  # 1 cm apart
+    assert point_spacing(grid) == pytest.approx(0.0089, abs=3e-4)
+    lines = _in_lines(_plane(501, 1.0), axis=1)  # 1.6 cm between lines, 4 mm along them
+    nearest = np.median(cKDTree(lines).query(lines, k=2)[0][:, 1])
+    assert nearest == pytest.approx(0.004, abs=3e-4)
+    assert 0.007 < point_spacing(lines) < 0.011  # each point has 4 x 16 mm: 8 mm squared
+
+
+def test_a_scene_scanned_in_lines_1_6_cm_apart_is_segmented_over_neighbourhoods_scaled_to_it():
+    from pipeline.io import Cloud
+    from pipeline.scene import PipelineSpec, segment
+
+    viewpoint = np.array([0.0, -1.0, 1.0])
+    table = _in_lines(_plane(601, 1.2), axis=1)
+    ball = _sphere(20000, 0.06, (0.2, 0.1, 0.06))
+    seen = np.einsum("ij,ij->i", ball - [0.2, 0.1, 0.06], viewpoint - ball) > 0
+    ball = _in_lines(ball[seen & (ball[:, 2] > 0.005)])
+    box = _in_lines(_box_surface((-0.3, -0.2, 0.0), (-0.2, -0.05, 0.12), 0.002))
+    points = np.concatenate([table, ball, box])
+    cloud = Cloud(points, {"source": np.arange(len(points))}, viewpoint)
+    truths = [np.arange(len(table), len(table) + len(ball)),
+              np.arange(len(table) + len(ball), len(points))]
+
+    def best_iou(segmented, truth):
+        source = segmented.cloud.fields["source"]
+        return max((len(np.intersect1d(source[o], truth)) / len(np.union1d(source[o], truth))
+                    for o in segmented.segments.objects), default=0.0)
+
+    scaled = segment(cloud, PipelineSpec())
+    assert scaled.length_scale > 1.8
+    assert len(scaled.segments.objects) == 2
+    assert all(best_iou(scaled, truth) > 0.7 for truth in truths)
+    kept = segment(cloud, PipelineSpec(scale_to_spacing=False))  # normals over 1 cm: one line
+    assert all(best_iou(kept, truth) < 0.5 for truth in truths)

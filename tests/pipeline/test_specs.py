@@ -46,12 +46,12 @@ def test_a_gripper_that_cannot_open_is_refused():
 
 
 def test_only_a_cloud_sparser_than_a_dense_scan_on_the_grid_is_scaled_to():
-    spec = pipeline_spec()  # a 4 mm grid: a dense scan's points lie about 2.9 mm apart
-    assert spec.length_scale(0.0029) == spec.length_scale(0.0035) == 1.0
-    assert spec.length_scale(0.0072) == pytest.approx(2.5)
-    assert spec.length_scale(2.9) == 4.0  # millimetres read as metres: no scale helps
-    assert pipeline_spec("scale_to_spacing=false").length_scale(0.0072) == 1.0
-    assert pipeline_spec("lengths=laser").length_scale(0.0072) == 1.0  # its 1 cm grid
+    spec = pipeline_spec()  # a 4 mm grid: a dense scan's points have 3.8 mm each
+    assert spec.length_scale(0.0038) == spec.length_scale(0.0045) == 1.0
+    assert spec.length_scale(0.0095) == pytest.approx(2.5)
+    assert spec.length_scale(3.8) == 4.0  # millimetres read as metres: no scale helps
+    assert pipeline_spec("scale_to_spacing=false").length_scale(0.0095) == 1.0
+    assert pipeline_spec("lengths=laser").length_scale(0.0095) == 1.0  # its 1 cm grid
 
 
 def test_a_sparser_cloud_has_wider_neighbourhoods_and_fewer_points_in_them():
