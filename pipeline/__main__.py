@@ -113,8 +113,8 @@ def main(config: DictConfig) -> None:
             found = ", ".join(f"{o['class']} ({o['confidence']:.2f})" for o in result["objects"])
             note = CUTOUT_NOTES.get(result["up_from"], "")
             if result["length_scale"] != 1:
-                note += (f" (points {result['point_spacing'] * 1000:.1f} mm apart: lengths "
-                         f"x{result['length_scale']:.2f})")
+                note += (f" (a point per {result['point_spacing'] * 1000:.1f} mm square: "
+                         f"lengths x{result['length_scale']:.2f})")
             print(f"{name}: {found or 'no objects'}{note}")
         except InputError as error:
             failed += 1
