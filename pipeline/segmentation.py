@@ -474,11 +474,18 @@ def resting_objects(points: np.ndarray, up: np.ndarray, support: float, spec: Sc
                                            spec.max_object))
 
 
+# m: a piece narrower than this (`shorter_side`) is one line of points, as a sensor that scans
+# lines cuts off an object's top seen at a slant (3-7 mm), no object (those of ../shared/real: 6.7
+# cm or more)
+LINE_WIDTH = 0.008
+
+
 def scene_objects(points: np.ndarray, normals: Normals, above: np.ndarray, height: np.ndarray,
                   spec: SceneSpec, viewpoint) -> list[np.ndarray]:
     """The objects among the points `above` the support (each point's `height` over it), largest
-    first: Euclidean clusters cut at concave creases, the pieces that rise min_height kept, those
-    an occluder cut apart or whose rim the sensor lost joined again."""
+    first: Euclidean clusters cut at concave creases, the pieces that rise min_height and span a
+    surface (at least LINE_WIDTH across) kept, those an occluder cut apart or whose rim the
+    sensor lost joined again."""
     clusters = [above[c] for c in euclidean_clusters(points[above], spec.tolerance,
                                                       spec.min_object, spec.max_object)]
     pieces = [[index[piece] for piece in split_concave(
@@ -486,8 +493,8 @@ def scene_objects(points: np.ndarray, normals: Normals, above: np.ndarray, heigh
         spec.split_curvature, spec.concave_deg, spec.min_piece, spec.min_object)]
         if spec.split else [index]
         for index in clusters]
-    pieces = [[piece for piece in group if height[piece].max() >= spec.min_height]
-              for group in pieces]
+    pieces = [[piece for piece in group if height[piece].max() >= spec.min_height
+               and shorter_side(points[piece]) >= LINE_WIDTH] for group in pieces]
     objects = join_occluded(points, pieces, viewpoint, spec.tolerance, spec.occluded_gap,
                             spec.hidden)
     objects = join_convex(points, normals, objects, spec.tolerance, spec.convex_gap, spec.convex)

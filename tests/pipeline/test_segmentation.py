@@ -565,7 +565,9 @@ def test_point_spacing_is_each_points_share_of_the_surface_even_when_the_scan_is
     assert 0.007 < point_spacing(lines) < 0.011  # each point has 4 x 16 mm: 8 mm squared
 
 
-def test_a_scene_scanned_in_lines_1_6_cm_apart_is_segmented_over_neighbourhoods_scaled_to_it():
+def test_a_scene_scanned_in_lines_1_6_cm_apart_is_segmented_over_neighbourhoods_scaled_to_it(
+        monkeypatch):
+    from pipeline import segmentation
     from pipeline.io import Cloud
     from pipeline.scene import PipelineSpec, segment
 
@@ -575,10 +577,12 @@ def test_a_scene_scanned_in_lines_1_6_cm_apart_is_segmented_over_neighbourhoods_
     seen = np.einsum("ij,ij->i", ball - [0.2, 0.1, 0.06], viewpoint - ball) > 0
     ball = _in_lines(ball[seen & (ball[:, 2] > 0.005)])
     box = _in_lines(_box_surface((-0.3, -0.2, 0.0), (-0.2, -0.05, 0.12), 0.002))
-    points = np.concatenate([table, ball, box])
+    # One line cut off (an object's top seen at a slant spreads its lines farther apart).
+    line = np.c_[np.arange(-0.3, -0.2, 0.004), np.full(25, -0.12), np.full(25, 0.15)]
+    points = np.concatenate([table, ball, box, line])
     cloud = Cloud(points, {"source": np.arange(len(points))}, viewpoint)
     truths = [np.arange(len(table), len(table) + len(ball)),
-              np.arange(len(table) + len(ball), len(points))]
+              np.arange(len(table) + len(ball), len(points) - len(line))]
 
     def best_iou(segmented, truth):
         source = segmented.cloud.fields["source"]
@@ -587,7 +591,9 @@ def test_a_scene_scanned_in_lines_1_6_cm_apart_is_segmented_over_neighbourhoods_
 
     scaled = segment(cloud, PipelineSpec())
     assert scaled.length_scale > 1.8
-    assert len(scaled.segments.objects) == 2
+    assert len(scaled.segments.objects) == 2  # the line is no object...
     assert all(best_iou(scaled, truth) > 0.7 for truth in truths)
+    monkeypatch.setattr(segmentation, "LINE_WIDTH", 0.0)
+    assert len(segment(cloud, PipelineSpec()).segments.objects) == 3  # ...though a cluster
     kept = segment(cloud, PipelineSpec(scale_to_spacing=False))  # normals over 1 cm: one line
     assert all(best_iou(kept, truth) < 0.5 for truth in truths)
