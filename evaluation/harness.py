@@ -116,8 +116,9 @@ class SceneCache:
             return None
 
     def _cutout_up(self, path) -> tuple[np.ndarray, str]:
-        """"Up" in a cloud read as one cut out of its scene, and its frame (`cloud_frame`)."""
-        scene, cloud = self.spec_of(path).scene, self.cloud(path)
+        """"Up" in a cloud read as one cut out of its scene, and its frame (`cloud_frame`): settings
+        no point spacing scales, so the cloud's is not measured for them."""
+        scene, cloud = self.spec.scene, self.cloud(path)
         frame = cloud_frame(cloud.points, cloud.viewpoint, scene.frame)
         return frame_up(frame, scene.camera_pitch_deg), frame
 

@@ -284,15 +284,20 @@ class SceneSegments:
 DENSITY_SAMPLE = 2000  # points whose neighbours tell a cloud's density
 
 
+def density_sample(points: np.ndarray) -> np.ndarray:
+    """Indices of DENSITY_SAMPLE of the points (all where fewer), drawn the same way for the same
+    cloud."""
+    return np.random.default_rng(0).choice(len(points), min(len(points), DENSITY_SAMPLE),
+                                           replace=False)
+
+
 def neighbour_sample(points: np.ndarray, radius: float) -> np.ndarray:
-    """How many other points lie within `radius` of each of DENSITY_SAMPLE of the points (drawn
-    the same way for the same cloud)."""
+    """How many other points lie within `radius` of each of the `density_sample` points."""
     import open3d as o3d
 
     centred = points - points.mean(axis=0) if len(points) else points
     tree = o3d.geometry.KDTreeFlann(o3d.geometry.PointCloud(o3d.utility.Vector3dVector(centred)))
-    sample = np.random.default_rng(0).choice(len(points), min(len(points), DENSITY_SAMPLE),
-                                             replace=False)
+    sample = density_sample(points)
     return np.array([tree.search_radius_vector_3d(centred[i], radius)[0] - 1 for i in sample],
                     int)
 
@@ -302,16 +307,15 @@ SPACING_NEIGHBOURS = 8  # point_spacing: the nearest points whose disc gives a p
 
 def point_spacing(points: np.ndarray) -> float:
     """The side of the square of surface each point has to itself: sqrt(pi r^2 / k), r the median
-    distance from DENSITY_SAMPLE of the points (drawn as `neighbour_sample` draws them) to their
-    k-th nearest other point, k = SPACING_NEIGHBOURS. An even grid's spacing reads about its
-    own (0.89 of it), and a scan of lines 1.5 cm apart with points 4 mm along them reads 8 mm,
-    where the nearest point lies 4 mm off; NaN for fewer than 2 points."""
+    distance from the `density_sample` points to their k-th nearest other point, k =
+    SPACING_NEIGHBOURS. An even grid's spacing reads about its own (0.89 of it), and a scan of
+    lines 1.5 cm apart with points 4 mm along them reads 8 mm, where the nearest point lies 4 mm
+    off; NaN for fewer than 2 points."""
     from scipy.spatial import cKDTree
 
     if len(points) < 2:
         return float("nan")
-    sample = np.random.default_rng(0).choice(len(points), min(len(points), DENSITY_SAMPLE),
-                                             replace=False)
+    sample = density_sample(points)
     neighbours = min(SPACING_NEIGHBOURS, len(points) - 1)
     # An unbalanced tree builds in half the time, and answers 2000 queries as fast.
     tree = cKDTree(points, balanced_tree=False, compact_nodes=False)
